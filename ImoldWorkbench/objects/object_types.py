@@ -5,8 +5,10 @@ INK = "Imold::Ink"
 TRACE = "Imold::Trace"
 REPORT = "Imold::Report"
 RESIDUAL_MAP = "Imold::ResidualMap"
+COMPONENT = "Imold::Component"
+NET = "Imold::Net"
 
-ALL_TYPES = (FORMING_SETUP, INK, TRACE, REPORT, RESIDUAL_MAP)
+ALL_TYPES = (FORMING_SETUP, INK, TRACE, REPORT, RESIDUAL_MAP, COMPONENT, NET)
 
 
 def type_of(obj):
