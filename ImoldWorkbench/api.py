@@ -28,12 +28,18 @@ from ImoldWorkbench.objects.stored_map import (get_forming_map, is_forming_setup
 from ImoldWorkbench.objects.forming_setup_parameters import normalise_properties  # noqa: E402
 from ImoldWorkbench.objects.ink import make_ink  # noqa: E402
 from ImoldWorkbench.objects.substrate_sketch import make_substrate_sketch  # noqa: E402
-from ImoldWorkbench.objects.trace import make_trace, make_trace_on_part, remove_trace  # noqa: E402
+from ImoldWorkbench.objects.trace import (make_trace, make_trace_2d, make_trace_on_part,  # noqa: E402
+                                          remove_trace)
 from ImoldWorkbench.objects.design_check import check, summary_text  # noqa: E402
 from ImoldWorkbench.app.sketch_geometry import sketch_polyline  # noqa: E402
 from ImoldWorkbench.app.footprint_library import (footprint, footprint_names,  # noqa: E402
                                                   import_kicad_footprint)
 from ImoldWorkbench.objects.placement_queries import check_placement, safe_zone_map  # noqa: E402
+from ImoldWorkbench.objects.component import (make_component, remove_component,  # noqa: E402
+                                              suggest_placement)
+from ImoldWorkbench.objects.net import make_net, remove_net  # noqa: E402
+from ImoldWorkbench.objects.netlist_import import import_kicad_netlist  # noqa: E402
+from ImoldWorkbench.objects.routing import route, route_net  # noqa: E402
 from ImoldWorkbench.api_calibration import (CalibrationError, calibrate,  # noqa: E402
                                             formed_surface, make_calibration_mold,
                                             make_print_pattern, materials, objective_svg,
@@ -45,4 +51,6 @@ __all__ = ["make_forming_setup", "get_forming_map", "map_from_meshes", "setup_su
            "summary_text", "make_calibration_mold", "make_print_pattern", "calibrate",
            "formed_surface", "materials", "save_material", "show_residuals", "objective_svg",
            "CalibrationError", "import_kicad_footprint", "footprint", "footprint_names",
-           "check_placement", "safe_zone_map"]
+           "check_placement", "safe_zone_map", "make_component", "remove_component",
+           "suggest_placement", "make_net", "remove_net", "import_kicad_netlist", "route",
+           "route_net", "make_trace_2d"]

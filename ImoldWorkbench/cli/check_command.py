@@ -1,11 +1,36 @@
-"""`check` subcommand: recompute every trace of a design and report pass/fail.
+"""`check` subcommand: recompute every trace, component and net of a design, report pass/fail.
 
     python -m ImoldWorkbench check design.FCStd [--json report.json]
 
-Exit codes: 0 every trace passes; 1 at least one trace FAILs its ink's rules; 2 bad input (file
-missing, not an FCStd or damaged, no traces in it, or a trace that cannot be evaluated: off the
-sheet, bad ink table, ... - that trace is listed as ERROR). The design file is only read (never saved);
-the JSON report (same content as ImoldWorkbench.api.check) is written atomically.
+Exit codes: 0 every trace, component and net passes; 1 at least one trace FAILs its ink's rules,
+a component FAILs its placement checks or a net is open, shorted or has a dangling trace; 2 bad
+input (file missing, not an FCStd or damaged, no
+traces and no components in it, or a trace or component that cannot be evaluated: off the
+sheet, bad ink table, a component's courtyard leaving the sheet, its setup deleted, a reference
+used twice ... - listed as ERROR). The design file is only read (never saved); the JSON report
+(same content as ImoldWorkbench.api.check) is written atomically.
+
+JSON: "traces" (one dict per trace), "summary" {total, pass, fail, error} of the traces,
+"components" (one dict per component, below), "component_summary" {total, pass, fail, error},
+"all_pass". A component's dict: name, label, reference, value, package, setup (label), x_mm,
+y_mm, rotation_deg (its placement on the sheet), status (PASS / FAIL / ERROR), reasons, the
+check values max_strain (principal strain l1 - 1 under the courtyard), areal_min, areal_max
+(areal stretch range), flatness_mm, tilt_deg, min_pad_distance_mm (null when the sheet has no
+sharp edge or high-strain zone), margin (normalised slack of the tightest rule, >= 0 passes),
+worst_rule, worst_at_2d [x, y], worst_at_3d [x, y, z] (mm), pads [{number, x, y}] (sheet mm),
+conductive_dots [{pad, x, y, diameter_mm}], structural_dots [{x, y, diameter_mm}], conflicts
+(object names of overlapping components or of a duplicate reference). With status ERROR the
+values are null.
+
+"nets" (one dict per net), "net_summary" {total, pass, fail, error}. A net's dict: name, label,
+net (its name, e.g. from KiCad), status (PASS / FAIL: open, short or dangling / ERROR: a pin that
+does not exist, a pin in two nets, no setup), reasons, pins ["U1.1", ...], traces (labels of the
+traces on the net), open (bool: its pins are not all connected by printed copper), islands
+(groups of connected pins), unrouted ["U1.1 - R1.2", ...] (the ratsnest), shorts and dangling
+(one sentence each: which copper, how close, where on the sheet in mm), resistance3d_ohm (formed
+resistance: two pins, the series path between them; more pins, the sum of the net's traces;
+null without traces), pair_resistances_ohm {"A - B": ohm}, clearance_mm. Connectivity is that
+of the printed copper on the flat sheet (pads and traces buffered by half their width).
 """
 
 import os
@@ -19,9 +44,13 @@ from ImoldWorkbench.cli.common import (EXIT_BAD_INPUT, EXIT_DESIGN_FAILS, EXIT_O
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "check", help="check every trace of a design (strain, width, resistance rules)",
-        description="Recompute all traces of an iMold design and report PASS/FAIL per trace.")
-    p.add_argument("design", help="FreeCAD document (.FCStd) with a FormingSetup and traces")
+        "check", help="check every trace and component of a design (strain, width, resistance "
+                      "rules; placement of the parts)",
+        description="Recompute all traces and components of an iMold design and report "
+                    "PASS/FAIL per trace and per component (JSON fields: see the module "
+                    "ImoldWorkbench/cli/check_command.py).")
+    p.add_argument("design", help="FreeCAD document (.FCStd) with a FormingSetup and traces "
+                                  "and/or components")
     p.add_argument("--json", default=None, help="also write the report as JSON here")
     return p
 
@@ -35,6 +64,22 @@ def _format(row):
                                 100 * row["max_local_strain"], row["length2d_mm"],
                                 row["length3d_mm"], row["resistance2d_ohm"],
                                 row["resistance3d_ohm"])
+    if row["reasons"]:
+        s += "\n       " + "\n       ".join(row["reasons"])
+    return s
+
+
+def _format_component(row):
+    from ImoldWorkbench.objects.design_check import component_line
+    s = "%-6s %s" % (row["status"], component_line(row))
+    if row["reasons"]:
+        s += "\n       " + "\n       ".join(row["reasons"])
+    return s
+
+
+def _format_net(row):
+    from ImoldWorkbench.objects.design_check import net_line
+    s = "%-6s %s" % (row["status"], net_line(row))
     if row["reasons"]:
         s += "\n       " + "\n       ".join(row["reasons"])
     return s
@@ -74,14 +119,26 @@ def run(args):
     human = sys.stderr if args.json == "-" else sys.stdout
     for row in report["traces"]:
         print(_format(row), file=human)
-    sm = report["summary"]
-    print("imold check: %s: %d traces, %d pass, %d fail, %d error"
-          % (path, sm["total"], sm["pass"], sm["fail"], sm["error"]), file=human)
+    sm, cs = report["summary"], report["component_summary"]
+    if sm["total"] or not cs["total"]:
+        print("imold check: %s: %d traces, %d pass, %d fail, %d error"
+              % (path, sm["total"], sm["pass"], sm["fail"], sm["error"]), file=human)
+    for row in report["components"]:
+        print(_format_component(row), file=human)
+    if cs["total"]:
+        print("imold check: %s: %d components, %d pass, %d fail, %d error"
+              % (path, cs["total"], cs["pass"], cs["fail"], cs["error"]), file=human)
+    ns = report["net_summary"]
+    for row in report["nets"]:
+        print(_format_net(row), file=human)
+    if ns["total"]:
+        print("imold check: %s: %d nets, %d pass, %d fail, %d error"
+              % (path, ns["total"], ns["pass"], ns["fail"], ns["error"]), file=human)
     if args.json:
         write_json(args.json, report)
-    if sm["total"] == 0:
-        print("imold check: error: no traces in %s" % path, file=sys.stderr)
+    if sm["total"] == 0 and cs["total"] == 0:
+        print("imold check: error: no traces or components in %s" % path, file=sys.stderr)
         return EXIT_BAD_INPUT
-    if sm["error"]:
+    if sm["error"] or cs["error"] or ns["error"]:
         return EXIT_BAD_INPUT
-    return EXIT_DESIGN_FAILS if sm["fail"] else EXIT_OK
+    return EXIT_DESIGN_FAILS if sm["fail"] or cs["fail"] or ns["fail"] else EXIT_OK

@@ -1,9 +1,11 @@
 """The iMold report: an App::FeaturePython (Report proxy) and its Spreadsheet labelled
-"iMold report", one row per trace with status and results, rewritten whole once per document
-recompute (a document observer), failed traces included (ERROR rows).
+"iMold report", one row per trace with status and results, then (after an empty row) one row
+per component and one per net, each block under its own header; rewritten whole once per document recompute (a document
+observer), failed objects included (ERROR rows).
 
-Rows come from the document's objects whose proxy has ``report_row(obj)`` (traces), so this
-module knows the row format but no object class.
+Rows come from the document's objects whose proxy has ``report_row(obj)`` (traces; components
+and nets, whose rows carry ``"kind": "component"`` / ``"net"``), so this module knows the row formats but no object
+class.
 """
 
 from ImoldWorkbench.app.freecad_env import ensure_freecad
@@ -18,12 +20,18 @@ REPORT_LABEL = "iMold report"
 REPORT_COLUMNS = ["Trace", "Label", "Status", "Length2D_mm", "Length3D_mm", "Strain_%",
                   "MaxLocalStrain_%", "Width3DMin_mm", "Resistance2D_ohm", "Resistance3D_ohm",
                   "Ink", "Reasons"]
+COMPONENT_COLUMNS = ["Component", "Label", "Status", "Reference", "Value", "Package", "X_mm",
+                     "Y_mm", "Rotation_deg", "MaxStrain_%", "ArealMin", "ArealMax",
+                     "Flatness_mm", "Tilt_deg", "MinPadDistance_mm", "Margin", "Reasons"]
+NET_COLUMNS = ["Net", "Label", "Status", "NetName", "Pins", "Traces", "Islands", "Unrouted",
+               "Shorts", "Dangling", "Resistance3D_ohm", "Clearance_mm", "Reasons"]
 STATUS_BACKGROUND = {"PASS": (0.78, 0.94, 0.78), "FAIL": (1.0, 0.78, 0.78),
                      "ERROR": (1.0, 0.9, 0.6)}
 
 
 class Report(ProxyBase):
-    """Proxy of the ImoldReport object: writes one row per trace into the "iMold report" sheet."""
+    """Proxy of the ImoldReport object: writes one row per trace and per component into the
+    "iMold report" sheet."""
 
     TYPE = object_types.REPORT
     STATE_VERSION = STATE_VERSION
@@ -60,8 +68,8 @@ def report_object(doc, create=True):
 
 
 def refresh_report(doc):
-    """Rewrite the report sheet from every trace in doc, failed ones included (ERROR rows), and
-    drop rows of deleted traces."""
+    """Rewrite the report sheet from every trace and component in doc, failed ones included
+    (ERROR rows), and drop rows of deleted ones."""
     rep = report_object(doc, create=False)
     if rep is None or rep.Sheet is None:
         return
@@ -81,7 +89,8 @@ def report_rows(doc):
 
 class _ReportRefresher:
     """Document observer: refreshes the report of each document in which a trace executed, once
-    when its recompute has finished (not once per trace: the sheet is rewritten whole)."""
+    when its recompute has finished (not once per trace: the sheet is rewritten whole); first
+    it calls ``after_recompute(obj)`` of every proxy that has one."""
 
     def __init__(self):
         self.pending = set()
@@ -90,6 +99,15 @@ class _ReportRefresher:
         if doc.Name not in self.pending:
             return
         self.pending.discard(doc.Name)
+        for o in doc.Objects:
+            # results that depend on objects they do not link (a net on every copper of its
+            # sheet) are brought up to date now that everything else has recomputed
+            hook = getattr(getattr(o, "Proxy", None), "after_recompute", None)
+            if callable(hook):
+                try:
+                    hook(o)
+                except Exception as exc:
+                    FreeCAD.Console.PrintWarning("iMold: %s not refreshed: %s\n" % (o.Label, exc))
         try:
             refresh_report(doc)
         except Exception as exc:  # the sheet is a view of the results: never fail over it
@@ -111,30 +129,71 @@ def _cell(x, scale=1.0):
     return "" if x is None else repr(scale * x)
 
 
+def _trace_cells(r):
+    return [_text(r["name"]), _text(r["label"]), _text(r["status"]),
+            _cell(r["length2d_mm"]), _cell(r["length3d_mm"]), _cell(r["strain"], 100.0),
+            _cell(r["max_local_strain"], 100.0), _cell(r["width3d_min_mm"]),
+            _cell(r["resistance2d_ohm"]), _cell(r["resistance3d_ohm"]),
+            _text(r["ink"] or ""), _text("; ".join(r["reasons"]))]
+
+
+def _component_cells(r):
+    return [_text(r["name"]), _text(r["label"]), _text(r["status"]), _text(r["reference"]),
+            _text(r["value"]), _text(r["package"]), _cell(r["x_mm"]), _cell(r["y_mm"]),
+            _cell(r["rotation_deg"]), _cell(r["max_strain"], 100.0), _cell(r["areal_min"]),
+            _cell(r["areal_max"]), _cell(r["flatness_mm"]), _cell(r["tilt_deg"]),
+            _cell(r["min_pad_distance_mm"]), _cell(r["margin"]), _text("; ".join(r["reasons"]))]
+
+
+def _net_cells(r):
+    return [_text(r["name"]), _text(r["label"]), _text(r["status"]), _text(r["net"]),
+            _text(" ".join(r["pins"])), _text(", ".join(r["traces"])),
+            "" if r["islands"] is None else repr(r["islands"]), _text("; ".join(r["unrouted"])),
+            repr(len(r["shorts"])), repr(len(r["dangling"])), _cell(r["resistance3d_ohm"]),
+            _cell(r["clearance_mm"]), _text("; ".join(r["reasons"]))]
+
+
+# (row kind, header, cells of one row): the trace block first (its header is row 1, as in
+# files of 0.1.0), each further block after an empty row
+SECTIONS = [("trace", REPORT_COLUMNS, _trace_cells),
+            ("component", COMPONENT_COLUMNS, _component_cells),
+            ("net", NET_COLUMNS, _net_cells)]
+
+
+def _text(s):
+    return "'" + str(s)
+
+
+def row_kind(row):
+    """"trace", "component" ... of a report row: its "kind", else "trace" for a trace row (they
+    carry no kind, as in 0.1.0), else None (a row this sheet has no block for is left out)."""
+    return row.get("kind") or ("trace" if "length2d_mm" in row else None)
+
+
 def write_sheet(sheet, rows):
-    """Rewrite the report sheet: header row + one row per trace dict."""
+    """Rewrite the report sheet: per kind of row (traces, then components if any), a header row
+    and one row per dict; the Status cell (column C) coloured."""
     sheet.clearAll()
     cols = "ABCDEFGHIJKLMNOPQRSTUVWXYZ"
-
-    def text(s):
-        return "'" + str(s)
-
-    for j, h in enumerate(REPORT_COLUMNS):
-        sheet.set("%s1" % cols[j], text(h))
-    last = cols[len(REPORT_COLUMNS) - 1]
-    sheet.setStyle("A1:%s1" % last, "bold", "add")
-    for i, r in enumerate(rows, start=2):
-        vals = [text(r["name"]), text(r["label"]), text(r["status"]),
-                _cell(r["length2d_mm"]), _cell(r["length3d_mm"]), _cell(r["strain"], 100.0),
-                _cell(r["max_local_strain"], 100.0), _cell(r["width3d_min_mm"]),
-                _cell(r["resistance2d_ohm"]), _cell(r["resistance3d_ohm"]),
-                text(r["ink"] or ""), text("; ".join(r["reasons"]))]
-        for j, v in enumerate(vals):
-            if v:
-                sheet.set("%s%d" % (cols[j], i), v)
-        colour = STATUS_BACKGROUND.get(r["status"])
-        if colour is not None:
-            sheet.setBackground("C%d" % i, colour)
+    line = 1
+    for kind, header, cells in SECTIONS:
+        block = [r for r in rows if row_kind(r) == kind]
+        if kind != "trace" and not block:
+            continue
+        if line > 1:
+            line += 1                 # an empty row ends the block above
+        for j, h in enumerate(header):
+            sheet.set("%s%d" % (cols[j], line), _text(h))
+        sheet.setStyle("A%d:%s%d" % (line, cols[len(header) - 1], line), "bold", "add")
+        for r in block:
+            line += 1
+            for j, v in enumerate(cells(r)):
+                if v:
+                    sheet.set("%s%d" % (cols[j], line), v)
+            colour = STATUS_BACKGROUND.get(r["status"])
+            if colour is not None:
+                sheet.setBackground("C%d" % line, colour)
+        line += 1
     sheet.recompute()
     sheet.purgeTouched()
 

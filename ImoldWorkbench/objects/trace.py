@@ -32,11 +32,13 @@ from ImoldWorkbench.objects import object_types, report
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
 from ImoldWorkbench.objects.ink import default_ink, ink_from_object
+from ImoldWorkbench.objects.trace_pins import check_pins, link_pin_components, snap_to_pins
 
 FreeCAD = ensure_freecad()
 
 STATE_VERSION = 1
 SMOOTHING_MODES = ["Sketch", "FourPoint"]
+PIN_SNAP_MODES = ["Centre", "Edge"]
 PASS_COLOR = (0.0, 0.67, 0.0)
 FAIL_COLOR = (0.9, 0.0, 0.0)
 TRACE_PARAMETERS = [
@@ -61,6 +63,17 @@ TRACE_PARAMETERS = [
      "Sampling step along arcs and B-splines in Sketch mode", 0.5),
     ("App::PropertyFloat", "ResistanceBudget", "Trace",
      "Maximum resistance after forming, ohm (0 = the ink's budget, if any)", 0.0),
+    ("App::PropertyString", "StartPin", "Connection",
+     "Pin the trace starts at (e.g. U1.1, empty = none): its first point snaps to that pad",
+     ""),
+    ("App::PropertyString", "EndPin", "Connection",
+     "Pin the trace ends at (e.g. R3.2, empty = none): its last point snaps to that pad", ""),
+    ("App::PropertyEnumeration", "PinSnap", "Connection",
+     "Centre: an end at a pin moves to the pad centre; Edge: to the nearest point of the pad "
+     "outline (the trace enters the pad from its side)", PIN_SNAP_MODES),
+    ("App::PropertyLinkList", "PinComponents", "Connection",
+     "The components of StartPin and EndPin (kept by iMold, so moving a part recomputes the "
+     "trace)", None),
 ]
 TRACE_RESULTS = [
     ("App::PropertyLength", "Length2D", "Printed (substrate) length"),
@@ -125,6 +138,7 @@ class Trace(ProxyBase):
     def __init__(self, obj):
         super().__init__(obj)
         add_properties(obj, TRACE_PARAMETERS, TRACE_RESULTS)
+        obj.setEditorMode("PinComponents", 1)
 
     def init_runtime(self):
         self.last_error = None      # exception of the last failed recompute
@@ -133,12 +147,15 @@ class Trace(ProxyBase):
     def onDocumentRestored(self, obj):
         self.init_runtime()
         add_properties(obj, TRACE_PARAMETERS, TRACE_RESULTS)
+        obj.setEditorMode("PinComponents", 1)
         self.capture_edge_tags(obj)
         restore_hooks.restored(obj)
 
     def onChanged(self, obj, prop):
         if prop in ("Edges", "Sketch") and not getattr(self, "_setting_edges", False):
             self.capture_edge_tags(obj)
+        if prop in ("StartPin", "EndPin") and "PinComponents" in obj.PropertiesList:
+            link_pin_components(obj)
 
     def capture_edge_tags(self, obj):
         """Remember the Sketcher geometry tags of the trace's edges, so that deleting a sketch
@@ -193,7 +210,12 @@ class Trace(ProxyBase):
                 "(use Smoothing = Sketch to print them as drawn)\n" % (obj.Label, len(curved)))
 
     def pattern(self, obj):
-        """(substrate points (k,2) mm, closed) before subdivision."""
+        """(substrate points (k,2) mm, closed) before subdivision, the ends snapped to their
+        pins (StartPin / EndPin)."""
+        pts, closed = self._raw_pattern(obj)
+        return snap_to_pins(obj, pts, closed), closed
+
+    def _raw_pattern(self, obj):
         if obj.Sketch is not None:
             pts, closed, chain = sketch_pattern(obj.Sketch, self.edge_indices(obj),
                                                 obj.Smoothing, to_mm(obj.SampleSpacing))
@@ -295,13 +317,23 @@ class Trace(ProxyBase):
         return trace_row(obj)
 
 
+def sheet_polyline(obj):
+    """The trace as printed on the substrate: ((k,2) mm after smoothing, closed)."""
+    from ImoldWorkbench.Solver.curves import four_point_subdivide
+    pts, closed = obj.Proxy.pattern(obj)
+    if obj.Smoothing == "FourPoint":
+        pts = four_point_subdivide(pts, obj.Levels, closed)
+    return np.asarray(pts, dtype=float), closed
+
+
 def is_trace(obj):
     return object_types.is_of_type(obj, object_types.TRACE)
 
 
 _TRACE_ALIASES = {"width": "Width", "ink": "Ink", "smoothing": "Smoothing", "levels": "Levels",
                   "window": "Window", "sample_spacing": "SampleSpacing",
-                  "resistance_budget": "ResistanceBudget", "closed": "Closed"}
+                  "resistance_budget": "ResistanceBudget", "closed": "Closed",
+                  "start_pin": "StartPin", "end_pin": "EndPin", "pin_snap": "PinSnap"}
 
 
 def _normalise_trace_props(props):
@@ -309,9 +341,11 @@ def _normalise_trace_props(props):
     names = {p[1] for p in TRACE_PARAMETERS}
     for k, v in props.items():
         name = _TRACE_ALIASES.get(k, k)
-        if name not in names or name in ("Setup", "Sketch", "Edges", "Pattern2D"):
+        if name not in names or name in ("Setup", "Sketch", "Edges", "Pattern2D",
+                                          "PinComponents"):
             raise TypeError("unknown Trace property %r (valid: Width, Ink, Smoothing, Levels, "
-                            "Window, SampleSpacing, ResistanceBudget)" % k)
+                            "Window, SampleSpacing, ResistanceBudget, StartPin, EndPin, "
+                            "PinSnap)" % k)
         out[name] = v
     return out
 
@@ -329,6 +363,7 @@ def _create_trace(setup, name, width, props, fill):
                          % (getattr(ink, "Label", ink),))
     if props.get("ResistanceBudget", 0.0) < 0:
         raise ValueError("ResistanceBudget must be >= 0 ohm")
+    check_pins(setup, props)
     doc = setup.Document
     with all_or_nothing(doc, "New trace"):
         if ink is None:
@@ -405,6 +440,27 @@ def make_trace_on_part(setup, shape_or_points3d, width=1.0, name="TraceOnPart", 
     return _create_trace(setup, name, width, properties, fill)
 
 
+def make_trace_2d(setup, points2d, width=1.0, name="Trace", closed=False, **properties):
+    """A Trace printed along sheet points (k,2) mm (stored in Pattern2D; with Smoothing
+    "FourPoint" they are its control points). Properties as make_trace, plus StartPin / EndPin
+    (pins its ends snap to). The points must lie on the substrate. Not recomputed."""
+    _setup_check(setup)
+    pts = np.asarray(points2d, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2 or not np.all(np.isfinite(pts)):
+        raise ValueError("a trace needs at least two finite sheet points (k,2) mm, got shape %s"
+                         % (pts.shape,))
+    face, _bary = get_forming_map(setup).locate_2d(pts)
+    if np.any(face < 0):
+        k = int(np.flatnonzero(face < 0)[0])
+        raise ValueError("trace point %d at sheet (%.3f, %.3f) mm is off the substrate"
+                         % (k, pts[k, 0], pts[k, 1]))
+
+    def fill(obj):
+        obj.Pattern2D = [FreeCAD.Vector(float(u), float(v), 0.0) for u, v in pts]
+        obj.Closed = bool(closed)
+    return _create_trace(setup, name, width, properties, fill)
+
+
 def _trace_error(t):
     err = getattr(getattr(t, "Proxy", None), "last_error", None)
     if err is not None:
@@ -451,6 +507,8 @@ def trace_row(t):
            "resistance2d_ohm": float(t.Resistance2D), "resistance3d_ohm": float(t.Resistance3D),
            "ink": t.Ink.Label if t.Ink is not None else None,
            "ink_is_example": bool(t.Ink.Example) if t.Ink is not None else None,
+           "start_pin": getattr(t, "StartPin", "") or None,
+           "end_pin": getattr(t, "EndPin", "") or None,
            "hotspots": hot}
     if err:
         # The stored numbers are those of an earlier, successful recompute: not this design's.

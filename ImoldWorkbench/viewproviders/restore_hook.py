@@ -61,11 +61,35 @@ def _prepare_trace(obj, show):
         _show([obj, getattr(obj, "HotSpotMarkers", None)])
 
 
+def _prepare_component(obj, show):
+    from ImoldWorkbench.viewproviders.view_component import apply_colors, ensure_view
+    ensure_view(obj)
+    _again_after_restore(obj, apply_colors)
+    if show:
+        _show([obj, getattr(obj, "SubstrateView", None)])
+
+
 def _prepare_residual_map(obj, show):
     from ImoldWorkbench.viewproviders.view_residual_map import ensure_view
     ensure_view(obj)
     fcmesh.refresh_coloring(obj)
     _again_after_restore(obj, fcmesh.refresh_coloring)
+
+
+def _prepare_net(obj, show):
+    from ImoldWorkbench.viewproviders.view_net import apply_style, ensure_view
+    ensure_view(obj)
+    _again_after_restore(obj, apply_style)
+    if show:
+        _show([obj])
+
+
+def _prepare_safe_zone_overlay(obj, show):
+    from ImoldWorkbench.viewproviders.view_safe_zone_overlay import apply_view, ensure_view
+    ensure_view(obj)
+    _again_after_restore(obj, apply_view)
+    if show:
+        _show([obj, getattr(obj, "Legend", None)] + list(getattr(obj, "LegendLabels", [])))
 
 
 _PENDING = []   # deferred calls, kept referenced until they ran (Qt drops unreferenced ones)
@@ -92,7 +116,9 @@ def _again_after_restore(obj, fn):
 
 
 _PREPARE = {object_types.FORMING_SETUP: _prepare_setup, object_types.TRACE: _prepare_trace,
-            object_types.RESIDUAL_MAP: _prepare_residual_map}
+            object_types.RESIDUAL_MAP: _prepare_residual_map, object_types.NET: _prepare_net,
+            object_types.SAFE_ZONE_OVERLAY: _prepare_safe_zone_overlay,
+            object_types.COMPONENT: _prepare_component}
 
 
 def prepare_object(obj):

@@ -1,0 +1,174 @@
+"""Route traces between pins on a forming setup (strain-aware, Solver.routing.route) and turn
+the result into an ordinary, editable Trace linked to its two pins.
+
+Obstacles (sheet mm), for a route of net N (the net of its pins, if any): every pad not on N
+(clearance: the route's), every courtyard of a component other than the two pins' own (no
+trace under another part's body: clearance 0), and every segment of every trace of another
+net (clearance: the route's plus half that trace's width). Copper of N itself is no obstacle.
+The strain limit and window are the trace ink's StrainLimit and the Trace default Window. The
+Trace's control points are the route's (Pattern2D, Smoothing FourPoint at the route's levels),
+its StartPin / EndPin the two pins, and it is added to N's Traces. If no route keeps the strain
+within the limit, the best one is created anyway and a warning names its worst spot; the
+Trace's own check then FAILs there (hot-spot marker).
+"""
+
+import numpy as np
+
+from ImoldWorkbench.app.doc_edit import all_or_nothing
+from ImoldWorkbench.app.freecad_env import ensure_freecad
+from ImoldWorkbench.app.units import to_mm
+from ImoldWorkbench.objects import component
+from ImoldWorkbench.objects.net import DEFAULT_CLEARANCE_MM, add_trace
+from ImoldWorkbench.objects.net_lookup import is_net, net_of_pin, nets_of
+from ImoldWorkbench.objects.net_analysis import analyse_setup
+from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
+from ImoldWorkbench.objects.trace import (TRACE_PARAMETERS, is_trace, make_trace_2d,
+                                          sheet_polyline)
+
+FreeCAD = ensure_freecad()
+
+DEFAULT_WIDTH_MM = 0.5
+DEFAULT_WINDOW_MM = next(p[4] for p in TRACE_PARAMETERS if p[1] == "Window")
+
+
+def _obstacles(setup, net_name, pins_here, comps_here, clearance):
+    from ImoldWorkbench.Solver.routing import Obstacle
+    pin_net, trace_net = {}, {}
+    for n in nets_of(setup):
+        for p in n.Pins:
+            pin_net[p] = n.NetName
+        for t in n.Traces:
+            trace_net[t.Name] = n.NetName
+    obs = []
+    for comp in component.components_of(setup):
+        if comp not in comps_here:
+            obs.append(Obstacle(tuple(map(tuple, component.courtyard(comp))), 0.0,
+                                "courtyard of " + comp.Reference))
+        for pin in component.pins(comp):
+            same = pin in pins_here or (net_name is not None and pin_net.get(pin) == net_name)
+            if not same:
+                obs.append(Obstacle(tuple(map(tuple, component.pin_polygon(comp, pin))),
+                                    clearance, "pad " + pin))
+    for t in setup.Document.Objects:
+        if not is_trace(t) or t.Setup != setup:
+            continue
+        tnet = trace_net.get(t.Name)
+        if tnet is None:                    # a trace on no net: the net of its pins
+            for p in (t.StartPin, t.EndPin):
+                if p and pin_net.get(p):
+                    tnet = pin_net[p]
+                    break
+        if net_name is not None and tnet == net_name:
+            continue
+        if {t.StartPin, t.EndPin} == set(pins_here):
+            continue                        # an earlier route between the same pins
+        try:
+            pts, closed = sheet_polyline(t)
+        except Exception:
+            continue                        # a broken trace: it reports its own error
+        if closed:
+            pts = np.vstack([pts, pts[:1]])
+        c = clearance + 0.5 * to_mm(t.Width)
+        obs.extend(Obstacle((tuple(a), tuple(b)), c, "trace " + t.Label)
+                   for a, b in zip(pts[:-1], pts[1:]))
+    return obs
+
+
+def plan_route(setup, pin_a, pin_b, width=DEFAULT_WIDTH_MM, clearance=None, ink=None,
+               levels=4):
+    """Solver RouteResult between two pins, without changing the document; also the net name
+    (or None). ValueError (RouteError) naming the problem."""
+    from ImoldWorkbench.Solver.routing import route as solver_route
+    if not is_forming_setup(setup):
+        raise ValueError("route needs a FormingSetup, got %r" % (getattr(setup, "Label", setup),))
+    doc = setup.Document
+    if pin_a == pin_b:
+        raise ValueError("route from pin %s to itself" % pin_a)
+    comp_a, _ = component.find_pin(doc, pin_a)
+    comp_b, _ = component.find_pin(doc, pin_b)
+    for p, c in ((pin_a, comp_a), (pin_b, comp_b)):
+        if c.Setup != setup:
+            raise ValueError("pin %s belongs to %s on another forming setup" % (p, c.Reference))
+    na, nb = net_of_pin(doc, pin_a), net_of_pin(doc, pin_b)
+    if na is not None and nb is not None and na != nb:
+        raise ValueError("route between pins of different nets: %s is in net '%s', %s in net "
+                         "'%s'" % (pin_a, na.NetName, pin_b, nb.NetName))
+    net = na or nb
+    if clearance is None:
+        clearance = to_mm(net.Clearance) if net is not None else DEFAULT_CLEARANCE_MM
+    width, clearance = to_mm(width), to_mm(clearance)
+    limit = float(ink.StrainLimit) if ink is not None else _default_limit(doc)
+    start = component.pins(comp_a)[pin_a]
+    end = component.pins(comp_b)[pin_b]
+    obs = _obstacles(setup, net.NetName if net is not None else None, {pin_a, pin_b},
+                     {comp_a, comp_b}, clearance)
+    res = solver_route(get_forming_map(setup), start, end, width=width, clearance=clearance,
+                       obstacles=obs, strain_limit=limit, window=DEFAULT_WINDOW_MM,
+                       levels=levels)
+    return res, net
+
+
+def _default_limit(doc):
+    """The strain limit of the ink a new trace would get (the document's first ink, else the
+    shipped example ink's)."""
+    from ImoldWorkbench.objects import object_types
+    for o in doc.Objects:
+        if object_types.is_of_type(o, object_types.INK):
+            return float(o.StrainLimit)
+    from ImoldWorkbench.Solver.ink import example_ink_path, load_ink
+    return float(load_ink(example_ink_path()).strain_limit)
+
+
+def _trace_from(setup, res, net, pin_a, pin_b, width, name, properties):
+    props = dict(properties)
+    props.setdefault("Smoothing", "FourPoint" if res.levels > 0 else "Sketch")
+    if res.levels > 0:
+        props.setdefault("Levels", int(res.levels))
+    t = make_trace_2d(setup, res.control_points, width=width, name=name, StartPin=pin_a,
+                      EndPin=pin_b, **props)
+    t.Label = "%s %s-%s" % (name, pin_a, pin_b)
+    if net is not None:
+        add_trace(net, t)
+    if not res.passes:
+        FreeCAD.Console.PrintWarning(
+            "iMold: no route from %s to %s within the limits; created the best one (%s): %s\n"
+            % (pin_a, pin_b, t.Label, "; ".join(res.reasons)))
+    return t
+
+
+def route(setup, pin_a, pin_b, width=DEFAULT_WIDTH_MM, clearance=None, name="Route",
+          **properties):
+    """Route a Trace of ``width`` mm from pin ``pin_a`` to ``pin_b`` ("U1.1") on ``setup``
+    around high strain and other nets' copper (``clearance`` mm, default the net's), see the
+    module docstring. Trace properties (Ink, Window, ...) as in make_trace. Returns the Trace
+    (not recomputed). ValueError naming the problem (pins of different nets, unknown pin,
+    pins walled in or cut off by obstacles); the document then stays as it was."""
+    ink = properties.get("Ink", properties.get("ink"))
+    res, net = plan_route(setup, pin_a, pin_b, width, clearance, ink)
+    with all_or_nothing(setup.Document, "Route %s-%s" % (pin_a, pin_b)):
+        return _trace_from(setup, res, net, pin_a, pin_b, to_mm(width), name, properties)
+
+
+def route_net(net, width=DEFAULT_WIDTH_MM, clearance=None, name="Route", **properties):
+    """Route every unrouted connection of ``net`` (its ratsnest: nearest pins between the
+    groups its copper does not join yet), one after another, each avoiding what was routed
+    before. Returns the new Traces (an empty list when the net is connected). All or nothing:
+    when one connection cannot be routed, none is kept and ValueError says which."""
+    if not is_net(net):
+        raise ValueError("route_net needs a Net, got %r" % (getattr(net, "Label", net),))
+    setup = net.Setup
+    if not is_forming_setup(setup):
+        raise ValueError("net '%s' has no forming setup" % net.NetName)
+    todo = analyse_setup(setup)[net.NetName]["unrouted"]
+    ink = properties.get("Ink", properties.get("ink"))
+    made = []
+    with all_or_nothing(setup.Document, "Route net %s" % net.NetName):
+        for a, b, _pa, _pb in todo:
+            try:
+                res, _n = plan_route(setup, a, b, width, clearance, ink)
+            except ValueError as exc:
+                raise ValueError("net '%s': connection %s - %s: %s"
+                                 % (net.NetName, a, b, exc)) from None
+            made.append(_trace_from(setup, res, net, a, b, to_mm(width), name, properties))
+    return made
+
