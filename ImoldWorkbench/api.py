@@ -35,8 +35,8 @@ from ImoldWorkbench.app.sketch_geometry import sketch_polyline  # noqa: E402
 from ImoldWorkbench.app.footprint_library import (footprint, footprint_names,  # noqa: E402
                                                   import_kicad_footprint)
 from ImoldWorkbench.objects.placement_queries import check_placement, safe_zone_map  # noqa: E402
-from ImoldWorkbench.objects.component import (make_component, remove_component,  # noqa: E402
-                                              suggest_placement)
+from ImoldWorkbench.objects.component import (make_component, place_components,  # noqa: E402
+                                              remove_component, suggest_placement)
 from ImoldWorkbench.objects.net import make_net, remove_net  # noqa: E402
 from ImoldWorkbench.objects.netlist_import import import_kicad_netlist  # noqa: E402
 from ImoldWorkbench.objects.routing import route, route_net  # noqa: E402
@@ -53,4 +53,4 @@ __all__ = ["make_forming_setup", "get_forming_map", "map_from_meshes", "setup_su
            "CalibrationError", "import_kicad_footprint", "footprint", "footprint_names",
            "check_placement", "safe_zone_map", "make_component", "remove_component",
            "suggest_placement", "make_net", "remove_net", "import_kicad_netlist", "route",
-           "route_net", "make_trace_2d"]
+           "route_net", "make_trace_2d", "place_components"]

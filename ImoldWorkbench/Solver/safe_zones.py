@@ -344,20 +344,22 @@ def suggest_placement(fmap, footprint, x, y, rotations=(0, 90, 180, 270), radius
 @dataclass
 class PlacementItem:
     """One part for place_components: reference, footprint, wanted sheet position (mm) and
-    rotation (deg), the rotations it may take."""
+    rotation (deg), the rotations it may take, its own PlacementLimits (None: the call's)."""
     ref: str
     footprint: object
     x: float
     y: float
     rotation: float = 0.0
     rotations: tuple = (0, 90, 180, 270)
+    limits: object = None
 
 
 def _pad_offset(fp, number):
     return np.asarray(fp.pad(number).position, dtype=float)
 
 
-def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_checks=50):
+def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_checks=50,
+                     occupied=()):
     """Place several parts on passing spots without courtyard overlap, keeping nets short.
 
     ``items``: PlacementItem (or dicts with its fields). ``nets``: sequences of (ref, pad
@@ -365,8 +367,9 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
     part takes the passing vertex (any allowed rotation) minimising
     cost = distance moved + net_weight * sum of distances from its pins to the other pins of
     their nets (placed parts at their new pads, unplaced ones at their wanted pads), among
-    spots whose courtyard's bounding box is clear of the placed courtyards' (exact for
-    rectangles at multiples of 90 deg, conservative otherwise), confirmed by check_component.
+    spots whose courtyard's bounding box is clear of the placed courtyards' and of the
+    ``occupied`` ones (polygons (k,2) sheet mm of parts that stay; exact for rectangles at
+    multiples of 90 deg, conservative otherwise), confirmed by check_component.
     Returns {ref: {x, y, rotation, moved_mm, check}}; raises NoPlacement naming the part.
     """
     limits = limits or PlacementLimits()
@@ -375,7 +378,8 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
     order = sorted(range(len(its)), key=lambda k: -float(np.prod(np.ptp(
         np.asarray(its[k].footprint.courtyard, dtype=float), axis=0))))
     placed = {}
-    boxes = []
+    boxes = [(np.asarray(o, dtype=float).min(axis=0), np.asarray(o, dtype=float).max(axis=0))
+             for o in occupied]
     maps = {}
 
     def pin_pos(ref, number):
@@ -398,9 +402,10 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
         cand = []
         for rot in it.rotations:
             rot = float(rot)
-            key = (id(it.footprint), rot)
+            lim = it.limits or limits
+            key = (id(it.footprint), rot, lim)
             if key not in maps:
-                maps[key] = safe_zone_map(fmap, it.footprint, rot, limits)
+                maps[key] = safe_zone_map(fmap, it.footprint, rot, lim)
             m = maps[key]
             ids = np.flatnonzero(m.passes)
             if not len(ids):
@@ -421,7 +426,7 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
         cand.sort(key=lambda t: t[0])
         done = False
         for cost, rot, u, v in cand[:max_checks]:
-            chk = check_component(fmap, it.footprint, u, v, rot, limits)
+            chk = check_component(fmap, it.footprint, u, v, rot, it.limits or limits)
             if chk.passed:
                 placed[it.ref] = {"x": float(u), "y": float(v), "rotation": rot,
                                   "moved_mm": float(math.hypot(u - it.x, v - it.y)),

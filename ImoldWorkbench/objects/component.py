@@ -43,6 +43,7 @@ from ImoldWorkbench.Solver.placement import check_component
 FreeCAD = ensure_freecad()
 
 __all__ = ["Component", "make_component", "remove_component", "suggest_placement",
+           "place_components",
            "component_row", "is_component", "components_of", "courtyard", "pins",
            "pin_polygon", "find_pin", "footprint_of", "set_footprint", "conflicts"]
 STATE_VERSION = 1
@@ -454,3 +455,42 @@ def suggest_placement(component, radius=None):
         component.X, component.Y, component.Rotation = u, v, r
     return {"x": float(u), "y": float(v), "rotation": float(r), "moved_mm": float(moved),
             "status": status}
+
+
+def place_components(components, net_weight=1.0):
+    """Place several components of one setup on passing spots without overlapping courtyards,
+    keeping their nets short (Solver.safe_zones.place_components: largest part first, each at
+    the passing spot minimising distance moved + net_weight x its pins' distances to the other
+    pins of their nets; the setup's other components stay and are kept clear of). One undo
+    transaction; returns {reference: {x, y, rotation, moved_mm}}. ValueError naming the part
+    when one has no passing spot (nothing moves then)."""
+    from ImoldWorkbench.objects.net_lookup import nets_of
+    from ImoldWorkbench.Solver.safe_zones import NoPlacement, PlacementItem
+    from ImoldWorkbench.Solver.safe_zones import place_components as solver_place
+    comps = list(components)
+    if not comps or not all(is_component(c) for c in comps):
+        raise ValueError("place_components needs a list of Components")
+    setup = comps[0].Setup
+    if not is_forming_setup(setup) or any(c.Setup != setup for c in comps):
+        raise ValueError("place_components: the components must share one forming setup")
+    fmap = get_forming_map(setup)
+    items = []
+    for c in comps:
+        resolve_package(c)
+        items.append(PlacementItem(c.Reference, footprint_of(c), value_of(c.X), value_of(c.Y),
+                                   value_of(c.Rotation),
+                                   tuple(c.AllowedRotations) or (value_of(c.Rotation),),
+                                   limits_of(c)))
+    fixed = [courtyard(o) for o in components_of(setup) if o not in comps]
+    nets = [[tuple(p.split(".", 1)) for p in n.Pins] for n in nets_of(setup)]
+    try:
+        placed = solver_place(fmap, items, nets=nets, net_weight=net_weight, occupied=fixed)
+    except NoPlacement as exc:
+        raise ValueError(str(exc)) from None
+    by_ref = {c.Reference: c for c in comps}
+    with all_or_nothing(setup.Document, "Place components"):
+        for ref, p in placed.items():
+            c = by_ref[ref]
+            c.X, c.Y, c.Rotation = p["x"], p["y"], p["rotation"]
+    return {ref: {"x": p["x"], "y": p["y"], "rotation": p["rotation"],
+                  "moved_mm": p["moved_mm"]} for ref, p in placed.items()}

@@ -312,3 +312,32 @@ def test_route_net_connects_every_net_and_check_survives_reopen(panel, tmp_path)
         if row["resistance3d_ohm"] is not None:
             assert other["resistance3d_ohm"] == pytest.approx(row["resistance3d_ohm"], rel=1e-9)
     assert shapely.__version__
+
+
+def test_place_components_without_overlap_keeping_nets_short(panel):
+    """All three parts piled on one spot: placed on passing spots, courtyards apart (shapely),
+    each one passing its own check, the moves reported as made."""
+    import ImoldWorkbench.api as imold
+    from ImoldWorkbench.objects import component
+    doc, setup = panel["doc"], panel["setup"]
+    comps = component.components_of(setup)
+    keep = {c.Reference: (c.X.Value, c.Y.Value, c.Rotation.Value) for c in comps}
+    try:
+        for c in comps:
+            c.X, c.Y = -65.0, -45.0       # the skirt's corner
+        doc.recompute()
+        assert all(c.Status == "FAIL" and any("overlaps" in r for r in c.Reasons)
+                   for c in comps), [(c.Status, c.Reasons) for c in comps]
+        out = imold.place_components(comps)
+        doc.recompute()
+        assert sorted(out) == ["D1", "R1", "U1"]
+        for c in comps:
+            assert c.Status == "PASS", (c.Reference, c.Reasons)
+            assert out[c.Reference]["moved_mm"] == pytest.approx(
+                np.hypot(c.X.Value + 65.0, c.Y.Value + 45.0), abs=1e-9)
+        polys = [Polygon(component.courtyard(c)) for c in comps]
+        assert not any(polys[i].intersects(polys[j]) for i in range(3) for j in range(i + 1, 3))
+    finally:
+        for c in comps:
+            c.X, c.Y, c.Rotation = keep[c.Reference]
+        doc.recompute()
