@@ -1,43 +1,42 @@
 """Strain-aware routing: a trace centre line between two sheet points that avoids high strain
 and keeps its clearance to other copper, on a FormingMap (V (n,3) on S, F (m,3), uv (n,2)).
-
 All lengths are sheet (printed, 2D) mm. Method:
 
 1. Graph (built once per map, cached while the map lives): the mesh vertices, joined by every
    mesh edge and by the diagonal across every pair of triangles sharing an edge whose quad is
-   convex (on a grid that gives 16 directions instead of 8, so paths zig-zag less). Each graph
-   edge is split where it crosses mesh edges into pieces inside one triangle, where the map is
-   affine: a piece of 2D length l has strain eps = L3D / l - 1, exact (for a mesh edge simply
-   its 3D over its 2D length). Cost of an edge: sum over its pieces l * penalty(eps).
-2. Per call: the edges whose segment comes closer than r_o = width/2 + clearance_o to an
-   obstacle polygon o are removed (exact segment-polygon distances, candidates from a cKDTree
-   of edge midpoints), the start and end join the graph as two extra nodes linked to the mesh
-   vertices within two median edge lengths (and to each other) by clear straight segments,
-   and scipy.sparse.csgraph.dijkstra from the start gives the least-cost vertex path.
+   convex (16 directions instead of 8 on a grid, so paths zig-zag less). A graph edge is two
+   pieces, each inside one triangle where the map is affine, so a piece's strain
+   L3D / L2D - 1 is exact; the edge costs sum(piece L2D * penalty(strain)).
+2. Per call: the edges closer than r_o = width/2 + clearance_o to an obstacle o are removed
+   (exact segment-polygon distances, candidates from a cKDTree of edge midpoints); start and
+   end join as two extra nodes linked by clear straight segments to the vertices within two
+   median edge lengths (and to each other); scipy.sparse.csgraph.dijkstra from the start
+   gives the least-cost vertex path.
 3. Simplify: greedy shortcutting of that path into few control points. A straight shortcut
-   i -> j is accepted when it stays on the sheet, keeps every clearance, its strain (pieces
-   as in 1, |A_t d| - 1 with A_t the 3x2 Jacobian of uv -> S in each triangle crossed) stays
-   within max(limit, the strain of the path part it replaces) and its cost is no higher.
+   i -> j is accepted when it stays on the sheet, keeps every clearance, its strain (exact
+   pieces between its mesh-edge crossings, |A_t d| - 1 with A_t the 3x2 Jacobian of uv -> S of
+   each triangle crossed) stays within max(limit, the strain of the path part it replaces) and
+   its cost is no higher. The control points then move off the graph's vertices while that
+   holds and the cost drops (_tighten), which pulls corners onto the clearance zones' edges.
 4. Smooth with four-point subdivision (curves.four_point_subdivide, ``levels``) and verify the
-   smoothed polyline again (on the sheet, clearance, max local strain over ``window`` mm as
-   strain.evaluate_trace defines it). Where it fails, midpoints of the (verified) control
-   segments there are added and the curve is smoothed again; after MAX_FIX_ROUNDS the control
-   polyline itself is returned (``levels`` 0 in the result).
+   result (on the sheet, clearances, within ``max_deviation`` of the control polyline, max
+   local strain over ``window`` mm as strain.evaluate_trace defines it). Where it fails,
+   midpoints of the (verified) control segments are added, the spacing graded (no interval
+   over twice its neighbour's) and the curve smoothed again; after MAX_FIX_ROUNDS the control
+   polyline itself is returned (``levels`` 0).
 
-penalty(eps) (strain_penalty): 1 for eps <= 0, 1 + GAIN (eps / limit)^POWER up to the limit
-(1.05 at half the limit, 1 + GAIN at it: mild strain costs little, near the limit a detour is
-worth it), and BARRIER (1 + (eps - limit) / limit) above: finite, so a route exists even when
-every way crosses the limit (the one with the least excess, length-weighted, wins), and high
-enough that a failing edge is used only when every passing way is BARRIER / (1 + GAIN) (250)
-times costlier. Every graph piece within the limit means every window of the route is too:
-the window strain is a length-weighted mean of piece strains.
+penalty (strain_penalty): 1 for strain <= 0, 1 + GAIN (strain / limit)^POWER up to the limit
+(1.05 at half of it, 1 + GAIN at it: mild strain costs little, near the limit a detour pays),
+BARRIER (1 + (strain - limit) / limit) above: finite, so a route exists when every way
+crosses the limit (the least length-weighted excess wins), and a failing edge is taken only
+when every passing way costs BARRIER / (1 + GAIN) (250) times more. Graph pieces within the
+limit keep every window within it: a window's strain is a length-weighted mean of pieces'.
 
-Endpoints and obstacles: an obstacle is a polygon (k >= 3, a region), a segment (k = 2) or a
-point (k = 1) in sheet mm with an optional own clearance (Obstacle). An obstacle whose polygon
-contains the start or end is the endpoint's own pad or courtyard: it is ignored for this route
-(listed in RouteResult.ignored). An endpoint outside every polygon but inside some clearance
-zone cannot leave it cleanly: RouteError. So are endpoints off the sheet, obstacles that cut
-the start from the end, and an endpoint walled in within its link radius.
+Obstacles: polygons (k >= 3, regions), segments (k = 2) or points (k = 1), sheet mm, with an
+optional own clearance (Obstacle). An obstacle whose polygon contains the start or end is that
+endpoint's own pad or courtyard and is ignored (RouteResult.ignored). RouteError: an endpoint
+off the sheet, inside another obstacle's clearance zone or walled in within its link radius,
+or obstacles that disconnect the endpoints.
 """
 
 import math
@@ -62,9 +61,7 @@ MAX_CANDIDATES = 32     # shortcut targets tested at once in a gap
 MAX_FIX_ROUNDS = 10
 GAIN_MIN = 1e-5        # smallest relative cost gain worth a move
 FAIL_SLACK = 0.005      # strain a failing route's smoothing may add to its polyline's
-TIGHTEN_ROUNDS = 40     # batched control-point moves (odd and even points alternate)
-TIGHT_TOL = 2e-4        # relative cost gain of two rounds below which tightening stops
-CHUNK = 2_000_000       # segment x polygon-edge pairs per distance batch
+TIGHTEN_ROUNDS = 24     # batched control-point moves (odd and even points alternate)
 
 
 class RouteError(ValueError):
@@ -88,13 +85,12 @@ class Obstacle:
 
 @dataclass
 class RouteResult:
-    """A routed trace. control_points (k,2) and ``levels`` give path (j,2), the smoothed sheet
-    polyline (four_point_subdivide(control_points, levels)); lengths mm; max_local_strain over
-    ``window`` mm of printed length at worst_at (2,); passes = strain within the limit and
-    every clearance kept; reasons name rule, value and limit; min_clearance_mm = smallest
-    (centre-line distance - width/2) to a considered obstacle (inf without any); ignored =
-    indices of obstacles containing an endpoint; limit_reachable = whether the graph had a
-    route within the strain limit; seconds (graph_seconds of it building the map's graph)."""
+    """A route: path (j,2) = four_point_subdivide(control_points (k,2), levels), sheet mm;
+    max_local_strain over ``window`` mm of printed length at worst_at (2,); passes = strain
+    within the limit and every clearance kept, else reasons (rule, value, limit);
+    min_clearance_mm = least centre-line distance - width/2 to a considered obstacle (inf:
+    none); ignored = obstacles containing an endpoint; limit_reachable = a route within the
+    limit was found; cost = graph path cost (penalty-weighted mm); seconds (graph_seconds)."""
     control_points: np.ndarray
     path: np.ndarray
     levels: int
@@ -114,14 +110,14 @@ class RouteResult:
 
     def to_dict(self):
         """JSON-safe summary (inf clearance as None)."""
-        return {"control_points": self.control_points.tolist(), "levels": int(self.levels),
-                "length2d_mm": self.length2d_mm, "length3d_mm": self.length3d_mm,
-                "straight_mm": self.straight_mm, "max_local_strain": self.max_local_strain,
-                "worst_at": [float(v) for v in self.worst_at], "passes": bool(self.passes),
-                "reasons": list(self.reasons), "ignored": [int(i) for i in self.ignored],
-                "min_clearance_mm": (None if not math.isfinite(self.min_clearance_mm)
-                                     else float(self.min_clearance_mm)),
-                "limit_reachable": bool(self.limit_reachable), "seconds": self.seconds}
+        d = {k: float(getattr(self, k)) for k in ("length2d_mm", "length3d_mm", "straight_mm",
+                                                  "max_local_strain", "cost", "seconds")}
+        gap = self.min_clearance_mm
+        return dict(d, control_points=self.control_points.tolist(), levels=int(self.levels),
+                    worst_at=[float(v) for v in self.worst_at], passes=bool(self.passes),
+                    reasons=list(self.reasons), ignored=[int(i) for i in self.ignored],
+                    min_clearance_mm=float(gap) if math.isfinite(gap) else None,
+                    limit_reachable=bool(self.limit_reachable))
 
 
 def strain_penalty(strain, limit):
@@ -131,16 +127,13 @@ def strain_penalty(strain, limit):
     return np.where(e <= 1.0, below, BARRIER * e)
 
 
-# ------------------------------------------------------------------------------ geometry
-
 def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
 def _point_segment(x, a, b):
     """Distance from points x to segments a-b (broadcast (...,2) arrays)."""
-    ab = b - a
-    ax = x - a
+    ab, ax = b - a, x - a
     den = ab[..., 0] ** 2 + ab[..., 1] ** 2
     t = np.clip((ax[..., 0] * ab[..., 0] + ax[..., 1] * ab[..., 1]) /
                 np.where(den > 0, den, 1.0), 0.0, 1.0)
@@ -169,28 +162,19 @@ class _Keepout:
             raise RouteError(f"obstacle {index} needs finite (k,2) sheet points, got {p.shape}")
         if len(p) > 2 and np.allclose(p[0], p[-1]):
             p = p[:-1]                          # a closed ring given with its first point again
-        self.index, self.poly, self.r, self.name = index, p, float(radius), name
+        self.index, self.poly, self.r = index, p, float(radius)
+        self.label = f"obstacle {index}" + (f" ({name})" if name else "")
         self.region = len(p) >= 3
-        self.a = p
-        self.b = np.roll(p, -1, axis=0) if self.region else p[[-1]] if len(p) == 2 else p
-        if len(p) == 2:
-            self.a = p[:1]
-        self.lo = p.min(axis=0) - self.r
-        self.hi = p.max(axis=0) + self.r
-
-    def label(self):
-        return f"obstacle {self.index}" + (f" ({self.name})" if self.name else "")
+        self.a = p[:1] if len(p) == 2 else p                     # boundary segments a-b
+        self.b = np.roll(p, -1, axis=0) if self.region else p[-1:]
+        self.lo, self.hi = p.min(axis=0) - self.r, p.max(axis=0) + self.r
 
     def contains(self, pts):
         return points_in_polygon(pts, self.poly) if self.region else np.zeros(len(pts), bool)
 
     def distance(self, p, q):
         """Distance (k,) of segments p-q (k,2) to the obstacle (0 inside a region)."""
-        out = np.empty(len(p))
-        step = max(1, CHUNK // len(self.a))
-        for s in range(0, len(p), step):
-            out[s:s + step] = _segment_distance(p[s:s + step, None], q[s:s + step, None],
-                                                self.a[None], self.b[None]).min(axis=1)
+        out = _segment_distance(p[:, None], q[:, None], self.a[None], self.b[None]).min(axis=1)
         if self.region and len(p):
             out[self.contains(p)] = 0.0
         return out
@@ -243,23 +227,18 @@ def _obstacles(obstacles, width, clearance):
     return out
 
 
-# ------------------------------------------------------------------------------ map graph
-
 class RouteGraph:
     """Per-map routing data: graph edges (E,2) vertex ids, per edge two pieces with 2D
-    lengths ``plen`` (E,2) mm and strains ``peps`` (E,2) (second piece 0 for mesh edges),
+    lengths ``plen`` (E,2) mm and strains ``peps`` (E,2) (halves of a mesh edge),
     cKDTrees of vertices and of edge midpoints, A (m,3,2) per-triangle Jacobians uv -> S,
     median mesh edge ``h`` mm, build ``seconds``."""
 
     def __init__(self, fmap):
         t0 = time.perf_counter()
         uv, V, F = fmap.uv, fmap.vertices, fmap.faces
-        mesh = fmap.mesh
-        e, ef = mesh.edges, mesh.edge_faces
+        e, ef = fmap.mesh.edges, fmap.mesh.edge_faces
         self.A = affine_maps(uv, V, F, np.arange(len(F)))
-        l2 = np.linalg.norm(uv[e[:, 1]] - uv[e[:, 0]], axis=1)
-        l3 = np.linalg.norm(V[e[:, 1]] - V[e[:, 0]], axis=1)
-        self.h = float(np.median(l2))
+        self.h = float(np.median(np.linalg.norm(uv[e[:, 1]] - uv[e[:, 0]], axis=1)))
         # Diagonals: the two corners opposite an interior edge, kept where the straight line
         # between them crosses that edge's interior (a convex quad), so it stays in the pair.
         inner = np.flatnonzero(ef[:, 1] >= 0)
@@ -273,32 +252,31 @@ class RouteGraph:
             u = _cross(ap, d) / den
         ok = (np.abs(den) > 1e-12 * self.h ** 2) & (t > 1e-6) & (t < 1 - 1e-6) & \
             (u > 1e-6) & (u < 1 - 1e-6)
-        a, b, p, q, u = a[ok], b[ok], p[ok], q[ok], u[ok]
-        x2 = uv[a] + u[:, None] * (uv[b] - uv[a])
-        x3 = V[a] + u[:, None] * (V[b] - V[a])
-        dl2 = np.column_stack([np.linalg.norm(x2 - uv[p], axis=1),
-                               np.linalg.norm(uv[q] - x2, axis=1)])
-        dl3 = np.column_stack([np.linalg.norm(x3 - V[p], axis=1),
-                               np.linalg.norm(V[q] - x3, axis=1)])
-        edges = np.vstack([e, np.column_stack([np.minimum(p, q), np.maximum(p, q)])])
-        plen = np.vstack([np.column_stack([l2, np.zeros_like(l2)]), dl2])
+        # Every graph edge P-Q as two pieces meeting at X on mesh edge ea-eb: the edge's own
+        # midpoint for a mesh edge, the crossing of the shared edge for a diagonal.
+        P, Q = np.r_[e[:, 0], p[ok]], np.r_[e[:, 1], q[ok]]
+        ea, eb = np.r_[e[:, 0], a[ok]], np.r_[e[:, 1], b[ok]]
+        w = np.r_[np.full(len(e), 0.5), u[ok]]
+        X2 = uv[ea] + w[:, None] * (uv[eb] - uv[ea])
+        X3 = V[ea] + w[:, None] * (V[eb] - V[ea])
+        plen = np.linalg.norm(np.stack([X2 - uv[P], uv[Q] - X2], axis=1), axis=2)      # (E,2)
+        l3 = np.linalg.norm(np.stack([X3 - V[P], V[Q] - X3], axis=1), axis=2)
         with np.errstate(divide="ignore", invalid="ignore"):
-            peps = np.vstack([np.column_stack([l3 / l2 - 1.0, np.zeros_like(l2)]),
-                              np.where(dl2 > 0, dl3 / dl2 - 1.0, 0.0)])
+            peps = np.where(plen > 0, l3 / plen - 1.0, 0.0)
         # A diagonal may duplicate a mesh edge (a valence-3 vertex) or another diagonal.
+        edges = np.column_stack([np.minimum(P, Q), np.maximum(P, Q)])
         _, keep = np.unique(edges[:, 0] * len(uv) + edges[:, 1], return_index=True)
-        self.edges, self.plen, self.peps = edges[keep], plen[keep], np.nan_to_num(peps[keep])
-        mid = 0.5 * (uv[self.edges[:, 0]] + uv[self.edges[:, 1]])
+        self.edges, self.plen, self.peps = edges[keep], plen[keep], peps[keep]
         self.half_len = 0.5 * float(self.plen.sum(axis=1).max())
-        self.edge_tree = cKDTree(mid)
+        self.edge_tree = cKDTree(0.5 * (uv[self.edges[:, 0]] + uv[self.edges[:, 1]]))
         self.vertex_tree = cKDTree(uv)
         self.seconds = time.perf_counter() - t0
 
     def segments(self, fm, p, q, limit, penalty):
         """Evaluate straight segments p -> q (k,2) on the map fm (this graph's): (on_sheet (k,)
-        bool, max piece strain (k,), cost (k,) = sum of piece length * penalty, 3D length (k,)
-        mm). Pieces run between the segment's exact crossings with mesh edges (the substrate
-        index's search), each located by its middle."""
+        bool, max piece strain (k,), cost (k,) = sum of piece length * penalty). Pieces run
+        between the segment's exact crossings with mesh edges (the substrate index's search),
+        each located by its middle."""
         k = len(p)
         seg, _, t, _ = substrate_index(fm).crossings(p, q, np.ones(k, dtype=bool))
         s = np.concatenate([np.arange(k), seg, np.arange(k)])
@@ -317,15 +295,13 @@ class RouteGraph:
         on = np.ones(k, dtype=bool)
         on[own[face < 0]] = False
         dirn = d[own] / L[own][:, None]
-        lam = np.linalg.norm(np.einsum("kij,kj->ki", self.A[np.maximum(face, 0)], dirn), axis=1)
-        eps = lam - 1.0
+        eps = np.linalg.norm(np.einsum("kij,kj->ki", self.A[np.maximum(face, 0)], dirn),
+                             axis=1) - 1.0
         smax = np.full(k, -np.inf)
         if len(own):                    # own is sorted: one reduceat per segment's pieces
             first = np.flatnonzero(np.r_[True, own[1:] != own[:-1]])
             smax[own[first]] = np.maximum.reduceat(eps, first)
-        cost = np.bincount(own, plen * penalty(eps, limit), minlength=k)
-        l3 = np.bincount(own, plen * lam, minlength=k)
-        return on, smax, cost, l3
+        return on, smax, np.bincount(own, plen * penalty(eps, limit), minlength=k)
 
 
 _GRAPHS = weakref.WeakKeyDictionary()
@@ -333,16 +309,13 @@ _GRAPHS = weakref.WeakKeyDictionary()
 
 def route_graph(fmap):
     """The RouteGraph of a FormingMap, built once and cached while the map lives."""
-    g = _GRAPHS.get(fmap)
-    if g is None:
-        g = RouteGraph(fmap)
-        _GRAPHS[fmap] = g
-    return g
+    if fmap not in _GRAPHS:
+        _GRAPHS[fmap] = RouteGraph(fmap)
+    return _GRAPHS[fmap]
 
-
-# ------------------------------------------------------------------------------ routing
 
 def _point(x, name, fmap):
+    """Endpoint x as a (2,) array; RouteError when not finite or off the sheet."""
     p = np.asarray(x, dtype=float).reshape(-1)
     if p.shape != (2,) or not np.all(np.isfinite(p)):
         raise RouteError(f"{name} must be a finite sheet point (x, y) mm, got {x!r}")
@@ -366,15 +339,12 @@ def _clear(keep, p, q):
 def _check_endpoint(p, name, keep):
     """Obstacles to ignore for endpoint p (those containing it); RouteError when p lies in a
     clearance zone outside the polygon."""
-    own = []
+    own = [o.index for o in keep if o.contains(p[None])[0]]
     for o in keep:
-        if o.contains(p[None])[0]:
-            own.append(o.index)
-            continue
         dist = float(o.distance(p[None], p[None])[0])
-        if dist < o.r:
+        if o.index not in own and dist < o.r:
             raise RouteError(f"{name} ({p[0]:.4f}, {p[1]:.4f}) mm is {dist:.4g} mm from "
-                             f"{o.label()}, inside its clearance zone ({o.r:.4g} mm = width/2 + "
+                             f"{o.label}, inside its clearance zone ({o.r:.4g} mm = width/2 + "
                              f"clearance): no route can leave it", where=p)
     return own
 
@@ -385,11 +355,10 @@ def _links(fm, g, p, other, keep, limit, penalty, name):
     ids = np.asarray(g.vertex_tree.query_ball_point(p, LINK_EDGES * g.h), dtype=np.int64)
     face, _ = fm.locate_2d(p[None])
     ids = np.union1d(ids, fm.faces[face[0]])
-    q = fm.uv[ids]
-    ids, q = ids[np.linalg.norm(q - p, axis=1) > 1e-9], q[np.linalg.norm(q - p, axis=1) > 1e-9]
-    ends = np.vstack([q, other[None]])
+    ids = ids[np.linalg.norm(fm.uv[ids] - p, axis=1) > 1e-9]        # no zero-length link
+    ends = np.vstack([fm.uv[ids], other[None]])
     P = np.repeat(p[None], len(ends), axis=0)
-    on, _, cost, _ = g.segments(fm, P, ends, limit, penalty)
+    on, _, cost = g.segments(fm, P, ends, limit, penalty)
     ok = on & _clear(keep, P, ends)
     direct = float(cost[-1]) if ok[-1] else math.inf
     ok = ok[:-1]
@@ -400,22 +369,13 @@ def _links(fm, g, p, other, keep, limit, penalty, name):
     return ids[ok], cost[:-1][ok], direct
 
 
-def _blocked(g, keep, uv):
-    """(E,) bool: graph edges coming closer than r to some obstacle."""
-    out = np.zeros(len(g.edges), dtype=bool)
-    a, b = uv[g.edges[:, 0]], uv[g.edges[:, 1]]
-    for o in keep:
-        out[o.blocked(g.edge_tree, a, b, g.half_len, max(o.r, g.h))] = True
-    return out
-
-
 def _shortcuts(fm, g, pts, C, smax, keep, limit, penalty):
     """Indices into pts (N,2) of the greedy shortcut control points (0 ... N-1)."""
     n = len(pts)
 
     def accept(i, js):
         P = np.repeat(pts[i][None], len(js), axis=0)
-        on, sm, cost, _ = g.segments(fm, P, pts[js], limit, penalty)
+        on, sm, cost = g.segments(fm, P, pts[js], limit, penalty)
         budget = np.maximum.accumulate(smax[i:])[js - i - 1]
         ok = on & (sm <= np.maximum(budget, limit) + 1e-12)
         ok &= cost <= (C[js] - C[i]) * (1 + 1e-9) + 1e-12
@@ -429,77 +389,57 @@ def _shortcuts(fm, g, pts, C, smax, keep, limit, penalty):
         js = js[js > i + 1]
         ok = accept(i, js) if len(js) else np.zeros(0, bool)
         j = int(js[ok].max()) if ok.any() else i + 1
-        while True:
-            beyond = js[js > j]
-            if not len(beyond):
-                break
-            gap = np.setdiff1d(np.arange(j + 1, beyond[0]), js)
-            if not len(gap):
-                break
-            if len(gap) > MAX_CANDIDATES:
-                gap = gap[np.unique(np.round(np.linspace(0, len(gap) - 1,
-                                                         MAX_CANDIDATES)).astype(int))]
+        while len(js[js > j]) and js[js > j][0] > j + 1:       # an untested gap after j
+            gap = np.arange(j + 1, js[js > j][0])
+            gap = np.unique(gap[np.linspace(0, len(gap) - 1, MAX_CANDIDATES).astype(int)])
             okf = accept(i, gap)
             js = np.union1d(js, gap)
-            if okf.any():
-                j = max(j, int(gap[okf].max()))
+            j = max(j, int(gap[okf].max())) if okf.any() else j
         out.append(j)
         i = j
     return np.asarray(out)
 
 
 def _drop_collinear(ctrl, budget, step):
-    """Remove interior control points lying on their neighbours' chord (within 1e-6 mm)."""
-    k = 1
-    while k < len(ctrl) - 1:
-        a, b, c = ctrl[k - 1], ctrl[k], ctrl[k + 1]
-        ac = c - a
-        if abs(_cross(ac, b - a)) < 1e-6 * np.hypot(*ac) and 0 <= np.dot(b - a, ac) <= \
-                np.dot(ac, ac):
-            ctrl = np.delete(ctrl, k, axis=0)
-            budget[k - 1:k + 1] = [max(budget[k - 1], budget[k])]
-            step = np.delete(step, k)
-        else:
-            k += 1
-    return ctrl, budget, step
+    """Remove interior control points lying on their neighbours' chord (within 1e-6 mm); a
+    merged segment's strain budget (k-1,) is the largest of its parts'."""
+    ac, ab = ctrl[2:] - ctrl[:-2], ctrl[1:-1] - ctrl[:-2]
+    t = np.einsum("ij,ij->i", ab, ac)
+    on = (np.abs(_cross(ac, ab)) < 1e-6 * np.linalg.norm(ac, axis=1)) & (t >= 0) & \
+        (t <= np.einsum("ij,ij->i", ac, ac))
+    kept = np.flatnonzero(np.r_[True, ~on, True])
+    return ctrl[kept], np.maximum.reduceat(budget, kept[:-1]), step[kept]
 
 
 def _tighten(fm, g, ctrl, budget, keep, limit, penalty):
     """Lower the cost of the control polyline (k,2) by moving its interior points: a batched
-    compass search (8 directions, step h shrinking by 4 on failure down to h/64) plus steps of
-    1/4 .. 1 towards the neighbours' chord, alternating odd and even points so that each
-    moves with its neighbours fixed. A move must keep both its segments acceptable as
-    shortcuts (on the sheet, clear, strain within ``budget`` (k-1,) per segment) and lower
-    their cost. Points reaching the chord are dropped. Returns (ctrl, budget)."""
-    ctrl, budget = ctrl.copy(), list(budget)
-    step = np.full(len(ctrl), g.h)
+    compass search (8 directions, step h, doubled after a move up to 4h, divided by 4 after a
+    failure down to h/64) plus steps of 1/4 .. 1 towards the neighbours' chord, odd and even
+    points alternating so that each moves with its neighbours fixed. A move must keep both
+    its segments acceptable as shortcuts (on the sheet, clear, strain within ``budget``
+    (k-1,) per segment) and lower their cost. Points reaching the chord are dropped."""
+    ctrl, budget, step = ctrl.copy(), np.asarray(budget, dtype=float), np.full(len(ctrl), g.h)
     ang = np.arange(8) * np.pi / 4
     unit = np.column_stack([np.cos(ang), np.sin(ang)])
     tau = np.arange(1, 5) / 4.0
-    _, _, c0, _ = g.segments(fm, ctrl[:-1], ctrl[1:], limit, penalty)
-    total, gains = float(c0.sum()), []
     for it in range(TIGHTEN_ROUNDS):
         ctrl, budget, step = _drop_collinear(ctrl, budget, step)
+        if not np.any(step[1:-1] >= g.h / 64):
+            break
         ks = np.arange(1 + it % 2, len(ctrl) - 1, 2)
         ks = ks[step[ks] >= g.h / 64]
-        if not len(ks):
-            if not np.any(step[1:-1] >= g.h / 64):
-                break
-            continue
         a, b, c = ctrl[ks - 1], ctrl[ks], ctrl[ks + 1]
         ac = c - a
         t = np.clip(np.einsum("ij,ij->i", b - a, ac) / np.einsum("ij,ij->i", ac, ac), 0, 1)
         to = a + t[:, None] * ac - b
         cand = np.concatenate([b[:, None], b[:, None] + step[ks][:, None, None] * unit,
                                b[:, None] + tau[None, :, None] * to[:, None]], axis=1)
-        nc = cand.shape[1]
-        B = cand.reshape(-1, 2)
-        A_ = np.repeat(a, nc, axis=0)
-        C_ = np.repeat(c, nc, axis=0)
+        nc = cand.shape[1]                   # candidate 0: stay (the cost to beat)
+        B, A_, C_ = cand.reshape(-1, 2), np.repeat(a, nc, axis=0), np.repeat(c, nc, axis=0)
         n = len(B)
-        on, sm, cost, _ = g.segments(fm, np.vstack([A_, B]), np.vstack([B, C_]), limit, penalty)
+        on, sm, cost = g.segments(fm, np.vstack([A_, B]), np.vstack([B, C_]), limit, penalty)
         tot = (cost[:n] + cost[n:]).reshape(-1, nc)
-        cap = np.maximum(np.asarray(budget)[ks - 1], np.asarray(budget)[ks])
+        cap = np.maximum(budget[ks - 1], budget[ks])
         ok = (on[:n] & on[n:] & (np.maximum(sm[:n], sm[n:]) <= np.repeat(cap, nc) + 1e-12))
         ok = ok.reshape(-1, nc) & (tot < tot[:, :1] * (1.0 - GAIN_MIN))
         ok[:, 0] = False
@@ -507,18 +447,13 @@ def _tighten(fm, g, ctrl, budget, keep, limit, penalty):
         if len(idx):
             clear = _clear(keep, A_[idx], B[idx]) & _clear(keep, B[idx], C_[idx])
             ok.ravel()[idx[~clear]] = False
-        old = tot[:, 0].copy()
         tot = np.where(ok, tot, np.inf)
         best = np.argmin(tot, axis=1)
         moved = np.isfinite(tot[np.arange(len(ks)), best])
         ctrl[ks[moved]] = cand[np.flatnonzero(moved), best[moved]]
         step[ks[~moved]] /= 4.0
-        # Stop when two rounds (odd and even points) together gained almost nothing.
-        gains.append(float(np.sum(old[moved] - tot[np.flatnonzero(moved), best[moved]])))
-        if it % 2 and sum(gains[-2:]) < TIGHT_TOL * total:
-            break
-    ctrl, budget, _ = _drop_collinear(ctrl, budget, step)
-    return ctrl, budget
+        step[ks[moved]] = np.minimum(2.0 * step[ks[moved]], 4.0 * g.h)   # speed up a glide
+    return _drop_collinear(ctrl, budget, step)[0]
 
 
 def _violations(fmap, path, ctrl, levels, keep, width, window, threshold, deviation):
@@ -531,13 +466,8 @@ def _violations(fmap, path, ctrl, levels, keep, width, window, threshold, deviat
     def add(seg):
         bad.update(int(min(s // step, nctrl - 2)) for s in np.atleast_1d(seg))
 
-    far = np.ones(len(path), dtype=bool)
-    for s in range(0, len(path), max(1, CHUNK // nctrl)):
-        pp = path[s:s + max(1, CHUNK // nctrl)][:, None]
-        far[s:s + len(pp)] = _point_segment(pp, ctrl[None, :-1], ctrl[None, 1:]).min(axis=1) \
-            > deviation
-    add(np.flatnonzero(far))
-
+    dev = _point_segment(path[:, None], ctrl[None, :-1], ctrl[None, 1:]).min(axis=1)
+    add(np.flatnonzero(dev > deviation))
     try:
         curve = attach_curve(fmap, path)
     except CurveError as exc:
@@ -585,17 +515,14 @@ def route(fmap, start, end, width=0.5, clearance=0.5, obstacles=(), strain_limit
     Raises RouteError."""
     t0 = time.perf_counter()
     width, clearance, limit, window = (float(v) for v in (width, clearance, strain_limit, window))
-    for name, v, lo in (("width", width, 0), ("strain_limit", limit, 0), ("window", window, 0)):
+    deviation = 0.5 * width if max_deviation is None else float(max_deviation)
+    for name, v, lo in (("width", width, 0), ("strain_limit", limit, 0), ("window", window, 0),
+                        ("max_deviation", deviation, 0), ("clearance", clearance, -1e-300)):
         if not (math.isfinite(v) and v > lo):
-            raise RouteError(f"{name} must be a finite number > 0, got {v}")
-    if not (math.isfinite(clearance) and clearance >= 0):
-        raise RouteError(f"clearance must be a finite number >= 0 mm, got {clearance}")
+            raise RouteError(f"{name} must be a finite number {'>=' if lo else '>'} 0, got {v}")
     if isinstance(levels, bool) or int(levels) != levels or not 0 <= int(levels) <= MAX_LEVELS:
         raise RouteError(f"levels must be an integer in 0..{MAX_LEVELS}, got {levels!r}")
     levels = int(levels)
-    deviation = 0.5 * width if max_deviation is None else float(max_deviation)
-    if not (math.isfinite(deviation) and deviation > 0):
-        raise RouteError(f"max_deviation must be a finite number > 0 mm, got {max_deviation}")
     penalty = penalty or strain_penalty
     s, e = _point(start, "start", fmap), _point(end, "end", fmap)
     if np.linalg.norm(e - s) <= 1e-9:
@@ -603,11 +530,14 @@ def route(fmap, start, end, width=0.5, clearance=0.5, obstacles=(), strain_limit
     keep = _obstacles(obstacles, width, clearance)
     ignored = sorted(set(_check_endpoint(s, "start", keep) + _check_endpoint(e, "end", keep)))
     keep = [o for o in keep if o.index not in ignored]
-    built = _GRAPHS.get(fmap) is None
+    built = fmap not in _GRAPHS
     g = route_graph(fmap)
     uv, n = fmap.uv, len(fmap.uv)
     cost = (g.plen * penalty(g.peps, limit)).sum(axis=1)
-    live = ~_blocked(g, keep, uv)
+    live = np.ones(len(g.edges), dtype=bool)            # graph edges clear of every obstacle
+    for o in keep:
+        live[o.blocked(g.edge_tree, uv[g.edges[:, 0]], uv[g.edges[:, 1]], g.half_len,
+                       max(o.r, g.h))] = False
     si, sc, direct = _links(fmap, g, s, e, keep, limit, penalty, "start")
     ei, ec, _ = _links(fmap, g, e, s, keep, limit, penalty, "end")
     rows = np.concatenate([g.edges[live, 0], np.full(len(si), n), ei, [n]])
@@ -620,29 +550,29 @@ def route(fmap, start, end, width=0.5, clearance=0.5, obstacles=(), strain_limit
         raise RouteError(f"the obstacles disconnect start ({s[0]:.4f}, {s[1]:.4f}) mm from end "
                          f"({e[0]:.4f}, {e[1]:.4f}) mm: no way between them keeps the clearance "
                          f"({len(keep)} obstacles considered)", where=s)
-    nodes = [n + 1]
+    nodes = [int(pred[n + 1])]                    # walk back from the end to the start node
     while nodes[-1] != n:
         nodes.append(int(pred[nodes[-1]]))
-    nodes = np.asarray(nodes[::-1])
-    pts = np.vstack([s, uv[nodes[1:-1]], e])
-    _, smax, step_cost, _ = g.segments(fmap, pts[:-1], pts[1:], limit, penalty)
+    pts = np.vstack([s, uv[np.asarray(nodes[-2::-1], dtype=np.int64)], e])
+    _, smax, step_cost = g.segments(fmap, pts[:-1], pts[1:], limit, penalty)
     C = np.r_[0.0, np.cumsum(step_cost)]
     reachable = bool(smax.max() <= limit + 1e-12)
     idx = _shortcuts(fmap, g, pts, C, smax, keep, limit, penalty)
-    budget = [max(limit, float(smax[i:j].max())) for i, j in zip(idx[:-1], idx[1:])]
-    ctrl, _ = _tighten(fmap, g, pts[idx], budget, keep, limit, penalty)
+    budget = np.maximum(np.maximum.reduceat(smax, idx[:-1]), limit)
+    ctrl = _tighten(fmap, g, pts[idx], budget, keep, limit, penalty)
     threshold = limit
     if not reachable:
         # The best route fails anyway: smoothing may not make it worse than its polyline.
         threshold = max(limit, evaluate_trace(fmap, attach_curve(fmap, ctrl), width,
                                               window=window).max_local_strain + FAIL_SLACK)
     ctrl, path, used = _smooth(fmap, ctrl, levels, keep, width, window, threshold, deviation)
-    return _result(fmap, g, ctrl, path, used, s, e, keep, ignored, width, limit, window,
+    return _result(fmap, ctrl, path, used, s, e, keep, ignored, width, limit, window,
                    reachable, float(dist[n + 1]), t0, g.seconds if built else 0.0)
 
 
-def _result(fmap, g, ctrl, path, levels, s, e, keep, ignored, width, limit, window,
-            reachable, cost, t0, graph_seconds):
+def _result(fmap, ctrl, path, levels, s, e, keep, ignored, width, limit, window, reachable,
+            cost, t0, graph_seconds):
+    """The RouteResult of the final path: exact trace evaluation, clearances, reasons."""
     tr = evaluate_trace(fmap, attach_curve(fmap, path), width, window=window)
     reasons = []
     worst = np.asarray(tr.max_local_location2d)
@@ -659,13 +589,12 @@ def _result(fmap, g, ctrl, path, levels, s, e, keep, ignored, width, limit, wind
         gap = min(gap, float(d[k]) - 0.5 * width)
         if d[k] < o.r - 1e-9:
             at = 0.5 * (path[k] + path[k + 1])
-            reasons.append(f"clearance: {d[k] - 0.5 * width:.4g} mm to {o.label()} near "
-                           f"({at[0]:.3f}, {at[1]:.3f}) mm is below "
-                           f"{o.r - 0.5 * width:.4g} mm")
+            reasons.append(f"clearance: {d[k] - 0.5 * width:.4g} mm to {o.label} near ({at[0]:.3f}"
+                           f", {at[1]:.3f}) mm is below {o.r - 0.5 * width:.4g} mm")
     return RouteResult(control_points=ctrl, path=path, levels=levels,
                        length2d_mm=float(tr.length2d), length3d_mm=float(tr.length3d),
                        straight_mm=float(np.linalg.norm(e - s)),
                        max_local_strain=float(tr.max_local_strain), worst_at=worst,
                        passes=not reasons, reasons=reasons, min_clearance_mm=gap,
-                       ignored=tuple(ignored), limit_reachable=reachable, cost=cost,
-                       seconds=time.perf_counter() - t0, graph_seconds=graph_seconds)
+                       ignored=tuple(ignored), limit_reachable=reachable or not reasons,
+                       cost=cost, seconds=time.perf_counter() - t0, graph_seconds=graph_seconds)
