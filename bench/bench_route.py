@@ -15,7 +15,9 @@ buffered trace and a pad beside both ridge ends: the test's case) and, on the ri
 
 Timings: "graph" = RouteGraph build plus the per-map crossing index and point locator on a
 fresh FormingMap.from_arrays (min of 3); "route" = route() on a map whose graph is built, min
-and median of 5 runs. --write appends the printout to bench/RESULTS_placement.md.
+and median wall time of 5 runs, and the median CPU time of this process (the machine is shared:
+CPU time is the steadier number under load). --write appends the printout to
+bench/RESULTS_placement.md.
 """
 
 import argparse
@@ -36,6 +38,17 @@ from ImoldWorkbench.Solver.curves import substrate_index  # noqa: E402
 from ImoldWorkbench.Solver.routing import route, route_graph  # noqa: E402
 
 TARGET = 0.5
+HEADER = """
+## Routing
+
+`bench/bench_route.py`: one strain-aware route (ImoldWorkbench/Solver/routing.py) across the
+ridge mold of tests/solver/test_solver_routing.py at ~20k and ~100k triangles, and across the
+stored 100k hemisphere cap. Target: < 0.5 s per route with the map's graph built (the graph
+build is timed separately; it happens once per map). "free" goes round the ridge's end,
+"obstacles" adds another net's trace and a pad there, "blocked" walls both ends off so the
+route must cross the ridge (the slow case: the strain limit binds all along the crossing, so
+the route needs many control points, each shortcut and control-point move evaluated exactly).
+"""
 
 
 def ridge_mold(step, hx=30.0, hy=20.0, half=8.0, foot=2.0, height=8.0):
@@ -61,7 +74,8 @@ def buffered_segment(p, q, r, n=16):
     a0 = np.arctan2(d[1], d[0])
     t1 = a0 + np.pi / 2 + np.linspace(0, np.pi, n)
     t2 = a0 - np.pi / 2 + np.linspace(0, np.pi, n)
-    return np.vstack([p + r * np.c_[np.cos(t1), np.sin(t1)], q + r * np.c_[np.cos(t2), np.sin(t2)]])
+    return np.vstack([p + r * np.c_[np.cos(t1), np.sin(t1)],
+                      q + r * np.c_[np.cos(t2), np.sin(t2)]])
 
 
 def maps():
@@ -111,16 +125,18 @@ def run():
         else:
             cases.append(("obstacles", [box(mid[0] - 3, mid[1] - 8, mid[0] + 3, mid[1] + 8)]))
         for case, obs in cases:
-            ts = []
+            ts, cpu = [], []
             for _ in range(5):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 r = route(fm, a, b, obstacles=obs)
                 ts.append(time.perf_counter() - t)
+                cpu.append(time.process_time() - c)
             med = float(np.median(ts))
-            say("  - %s: route min %.3f s, median %.3f s (%.2f x the %.1f s target: %s); "
-                "passes %s, max local strain %.3f, length %.1f mm = %.3f x straight, %d control "
-                "points, clearance %s"
-                % (case, min(ts), med, med / TARGET, TARGET, "MET" if med < TARGET else "MISSED",
+            say("  - %s: route min %.3f s, median %.3f s, CPU median %.3f s (median %.2f x the "
+                "%.1f s target: %s); passes %s, max local strain %.3f, length %.1f mm = %.3f x "
+                "straight, %d control points, clearance %s"
+                % (case, min(ts), med, float(np.median(cpu)), med / TARGET, TARGET,
+                   "MET" if med < TARGET else "MISSED",
                    r.passes, r.max_local_strain, r.length2d_mm, r.length2d_mm / r.straight_mm,
                    len(r.control_points), "-" if not obs else "%.3f mm" % r.min_clearance_mm))
     say("- load average at the end: %s" % " ".join("%.2f" % x for x in os.getloadavg()))
@@ -135,8 +151,12 @@ def main():
     print("\n".join(lines))
     if args.write:
         path = os.path.join(HERE, "RESULTS_placement.md")
+        with open(path, encoding="utf-8") as f:
+            have = "\n## Routing\n" in f.read()
         with open(path, "a", encoding="utf-8") as f:
-            f.write("\n## %s, bench_route.py (Routing)\n\n" % time.strftime("%Y-%m-%d")
+            if not have:
+                f.write(HEADER)
+            f.write("\n### %s, bench_route.py\n\n" % time.strftime("%Y-%m-%d")
                     + "\n".join(lines) + "\n")
 
 

@@ -183,8 +183,9 @@ def test_route_around_a_rectangle_is_near_the_shortest_detour(flat_map):
 
 def test_own_courtyard_is_ignored_but_a_foreign_clearance_zone_is_an_error(flat_map):
     court = box(-21.0, -2.0, -17.0, 2.0)          # the start pin's own component
-    r = route(flat_map, (-19.0, 0.0), (10.0, 0.0), obstacles=[court, box(-3, -8, 3, 8)])
+    r = route(flat_map, (-19.0, 0.0), (10.0, 0.0), obstacles=[court, (box(-3, -8, 3, 8), 0.8)])
     assert r.ignored == (0,) and r.passes
+    assert clearance_to(r.path, box(-3, -8, 3, 8)) >= W / 2 + 0.8 - 1e-6       # its own 0.8 mm
     with pytest.raises(RouteError, match=r"start \(-3\.5000, 0\.0000\) mm is 0\.5 mm from "
                                          r"obstacle 0, inside its clearance zone"):
         route(flat_map, (-3.5, 0.0), (10.0, 0.0), obstacles=[box(-3, -8, 3, 8)])
@@ -214,12 +215,13 @@ def test_obstacle_masking_is_exact(flat_map):
     """The graph edges removed for an obstacle are exactly those within width/2 + clearance
     of it (shapely distances of every edge)."""
     import shapely
-    from ImoldWorkbench.Solver.routing import _blocked, _obstacles
+    from ImoldWorkbench.Solver.routing import _obstacles
     g = route_graph(flat_map)
     poly = np.asarray(LineString([(-12, -5), (0, 3), (9, -2)]).buffer(0.6).exterior.coords)
-    keep = _obstacles([poly, np.array([[15.0, 10.0]])], W, CLR)
-    got = _blocked(g, keep, flat_map.uv)
     segs = flat_map.uv[g.edges]
+    got = np.zeros(len(g.edges), dtype=bool)
+    for o in _obstacles([poly, np.array([[15.0, 10.0]])], W, CLR):
+        got[o.blocked(g.edge_tree, segs[:, 0], segs[:, 1], g.half_len, max(o.r, g.h))] = True
     lines = shapely.linestrings(segs)
     d = np.minimum(shapely.distance(lines, Polygon(poly)), shapely.distance(lines, Point(15, 10)))
     r = W / 2 + CLR
