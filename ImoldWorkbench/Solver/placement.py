@@ -365,20 +365,29 @@ def check_component(fmap, footprint, x, y, rotation=0.0, limits=None):
     return ComponentCheck(FAIL if reasons else PASS, reasons, values)
 
 
+def _convex(poly):
+    """poly itself when it is convex (courtyards usually are: no qhull call), else its hull."""
+    e = np.roll(poly, -1, axis=0) - poly
+    cross = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
+    if len(poly) >= 3 and (np.all(cross >= -1e-12) or np.all(cross <= 1e-12)):
+        return poly
+    try:
+        return poly[ConvexHull(poly).vertices]
+    except Exception:      # collinear or too few points: use them as they are
+        return poly
+
+
 def courtyards_overlap(a, b, tol=1e-9):
     """True when polygons a (k,2) and b (j,2) (sheet mm) overlap by more than ``tol`` mm.
 
     Separating-axis test on the convex hulls (courtyards are rectangles or circles; a
     non-convex courtyard is treated as its hull, which is conservative). Touching does not
     count."""
-    hulls = []
-    for poly in (a, b):
-        poly = np.asarray(poly, dtype=float)
-        try:
-            poly = poly[ConvexHull(poly).vertices]
-        except Exception:      # collinear or too few points: use them as they are
-            pass
-        hulls.append(poly)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if np.any(a.min(axis=0) - b.max(axis=0) >= -tol) or np.any(b.min(axis=0) - a.max(axis=0)
+                                                              >= -tol):
+        return False        # bounding boxes apart (the x and y axes separate the hulls too)
+    hulls = [_convex(a), _convex(b)]
     for poly in hulls:
         e = np.roll(poly, -1, axis=0) - poly
         axes = np.column_stack([-e[:, 1], e[:, 0]])

@@ -31,7 +31,7 @@ tests/solver/test_solver_placement.py (1000 vertices per case, half in the walls
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.ndimage import distance_transform_edt
@@ -278,12 +278,68 @@ def _pad_poly(pad):
 
 # ------------------------------------------------------------------------------ suggestions
 
+def half_turn_symmetric(fp, tol=1e-9):
+    """True when the footprint's courtyard and pads (shapes, not numbers) map onto themselves
+    under a half turn about its origin: its safe-zone maps at r and r + 180 deg are then the
+    same and one is computed once."""
+    court = np.asarray(fp.courtyard, dtype=float)
+    def rows(a):
+        a = np.round(np.asarray(a, dtype=float) / tol) * tol
+        return a[np.lexsort(a.T[::-1])]
+    if court.shape != rows(-court).shape or not np.allclose(rows(court), rows(-court),
+                                                             atol=10 * tol):
+        return False
+    key = sorted((p.shape, tuple(np.round(p.size, 9)), round(p.rotation % 180.0, 9),
+                  round(p.roundrect_ratio, 9), tuple(np.round(p.position, 9))) for p in fp.pads)
+    flipped = sorted((p.shape, tuple(np.round(p.size, 9)), round(p.rotation % 180.0, 9),
+                      round(p.roundrect_ratio, 9), tuple(np.round(-np.asarray(p.position), 9)))
+                     for p in fp.pads)
+    return key == flipped
+
+
+def _zone_map(fmap, footprint, rot, limits, maps, symmetric):
+    """maps[rot] (computed once; a half-turn-symmetric footprint's map at rot + 180 reused)."""
+    if rot not in maps:
+        twin = float((rot + 180.0) % 360.0)
+        if symmetric and twin in maps:
+            maps[rot] = replace(maps[twin], rotation=rot)
+        else:
+            maps[rot] = safe_zone_map(fmap, footprint, rot, limits)
+    return maps[rot]
+
+
 def _courtyard_at(footprint, x, y, rotation):
     return np.asarray(footprint.courtyard, dtype=float) @ rotation_matrix(rotation).T + (x, y)
 
 
-def _free_of(poly, occupied):
+def _axis_rectangle(poly, tol=1e-9):
+    """True when poly (k,2) is an axis-aligned rectangle (it then equals its bounding box)."""
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    on_box = (np.abs(poly - lo) <= tol) | (np.abs(poly - hi) <= tol)
+    return bool(np.all(on_box)) and len(poly) <= 5
+
+
+def _free_of(poly, occupied, boxes=None):
+    """poly (k,2) overlaps none of ``occupied``; ``boxes`` (lo (n,2), hi (n,2), rectangle (n,))
+    of them decide the far ones, and two axis-aligned rectangles, without the exact test."""
+    if boxes is not None and len(occupied):
+        lo, hi = poly.min(axis=0), poly.max(axis=0)
+        tol = 1e-9              # as courtyards_overlap: touching is no overlap
+        near = np.flatnonzero(np.all((lo < boxes[1] - tol) & (hi > boxes[0] + tol), axis=1))
+        if not len(near):
+            return True
+        if _axis_rectangle(poly) and np.all(boxes[2][near]):
+            return False
+        return not any(courtyards_overlap(poly, occupied[i]) for i in near)
     return not any(courtyards_overlap(poly, o) for o in occupied)
+
+
+def _boxes(occupied):
+    polys = [np.asarray(o, dtype=float) for o in occupied]
+    if not polys:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=bool)
+    return (np.array([p.min(axis=0) for p in polys]), np.array([p.max(axis=0) for p in polys]),
+            np.array([_axis_rectangle(p) for p in polys]))
 
 
 def suggest_placement(fmap, footprint, x, y, rotations=(0, 90, 180, 270), radius=None,
@@ -306,13 +362,12 @@ def suggest_placement(fmap, footprint, x, y, rotations=(0, 90, 180, 270), radius
         if here.passed and _free_of(_courtyard_at(footprint, x, y, rotation), occupied):
             return x, y, float(rotation), 0.0
     maps = {} if maps is None else maps
+    symmetric = half_turn_symmetric(footprint)
     cand = []
     best_margin = -np.inf
     for rot in rotations:
         rot = float(rot)
-        if rot not in maps:
-            maps[rot] = safe_zone_map(fmap, footprint, rot, limits)
-        m = maps[rot]
+        m = _zone_map(fmap, footprint, rot, limits, maps, symmetric)
         dist = np.hypot(m.uv[:, 0] - x, m.uv[:, 1] - y)
         near = np.ones(len(dist), dtype=bool) if radius is None else dist <= radius
         if near.any():
@@ -327,9 +382,11 @@ def suggest_placement(fmap, footprint, x, y, rotations=(0, 90, 180, 270), radius
     tie = map_data(fmap)["edge"]
     cand.sort(key=lambda t: (math.floor(t[0] / tie), t[1], t[0]))
     checked = 0
+    occupied = [np.asarray(o, dtype=float) for o in occupied]
+    boxes = _boxes(occupied)
     for dist, _neg, rot, i in cand:
         u, v = maps[rot].uv[i]
-        if not _free_of(_courtyard_at(footprint, u, v, rot), occupied):
+        if not _free_of(_courtyard_at(footprint, u, v, rot), occupied, boxes):
             continue
         if checked >= max_checks:
             break
@@ -403,10 +460,9 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
         for rot in it.rotations:
             rot = float(rot)
             lim = it.limits or limits
-            key = (id(it.footprint), rot, lim)
-            if key not in maps:
-                maps[key] = safe_zone_map(fmap, it.footprint, rot, lim)
-            m = maps[key]
+            fmaps = maps.setdefault((id(it.footprint), lim), {})
+            m = _zone_map(fmap, it.footprint, rot, lim, fmaps,
+                          half_turn_symmetric(it.footprint))
             ids = np.flatnonzero(m.passes)
             if not len(ids):
                 continue

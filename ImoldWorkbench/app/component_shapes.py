@@ -256,8 +256,10 @@ def formed_shape(fmap, placed, frame, body_height):
     """The component on the formed part (Part compound, see the module docstring)."""
     import Part
     fp = placed.footprint
+    # a quarter of the mesh edge bounds the chord error over curved parts of the surface; a
+    # narrow pad still gets points across it
     spacing = float(min(map_data(fmap)["edge"] / 4.0,
-                        min(min(p.size) for p in fp.pads) / 4.0))
+                        min(min(p.size) for p in fp.pads) / 2.0))
     children = []
     for pad in placed.pads:
         pts, tris = pad_triangles(pad.outline, spacing)

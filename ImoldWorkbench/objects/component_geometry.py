@@ -54,14 +54,20 @@ def footprint_of(obj):
 
 
 def placed_footprint(obj):
-    """Solver PlacedFootprint of the component at its (X, Y, Rotation)."""
-    return place(footprint_of(obj), value_of(obj.X), value_of(obj.Y), value_of(obj.Rotation),
-                 max_error=0.01)
+    """Solver PlacedFootprint of the component at its (X, Y, Rotation) (cached on the proxy
+    while footprint and placement are unchanged: pins and nets ask for it often)."""
+    key = (obj.FootprintData, value_of(obj.X), value_of(obj.Y), value_of(obj.Rotation))
+    cache = getattr(obj.Proxy, "placed_cache", None)
+    if cache is not None and cache[0] == key:
+        return cache[1]
+    placed = place(footprint_of(obj), key[1], key[2], key[3], max_error=0.01)
+    obj.Proxy.placed_cache = (key, placed)
+    return placed
 
 
 def courtyard(component):
     """The component's courtyard on the sheet, (k,2) mm."""
-    return placed_footprint(component).courtyard
+    return placed_footprint(component).courtyard.copy()
 
 
 def pins(component):

@@ -195,3 +195,18 @@ def test_undeformed_flat_sheet_passes_everywhere(lib):
     assert np.all(m.passes[fits])
     assert not np.any(m.passes[~m.inside])
     assert np.max(np.abs(m.values["max_strain"][fits])) < 1e-12
+
+
+def test_half_turn_symmetry_reuses_the_map(fmap, lib):
+    """A chip (two equal pads) maps onto itself under a half turn, so its safe-zone maps at r
+    and r + 180 deg agree vertex by vertex (computed independently here); a SOT-23 (three pads)
+    does not, and its maps are not taken for each other."""
+    from ImoldWorkbench.Solver.safe_zones import half_turn_symmetric
+    chip, sot = lib("C_0603_1608Metric"), lib("SOT-23")
+    assert half_turn_symmetric(chip) and half_turn_symmetric(lib("FFC_P1.00mm_N08"))
+    assert not half_turn_symmetric(sot)
+    a, b = safe_zone_map(fmap, chip, 30.0), safe_zone_map(fmap, chip, 210.0)
+    assert np.array_equal(a.passes, b.passes)
+    assert np.allclose(a.margin, b.margin, atol=1e-9)
+    s0, s180 = safe_zone_map(fmap, sot, 0.0), safe_zone_map(fmap, sot, 180.0)
+    assert not np.allclose(s0.values["min_pad_distance_mm"], s180.values["min_pad_distance_mm"])
