@@ -5,7 +5,9 @@ a substrate sketch (one across a vertical corner wall, designed to fail the 35 %
 one each on the flat skirt, the flat top and the dome, designed to pass), checks them with
 api.check, saves demo.FCStd (with the "iMold report" spreadsheet), writes summary.json and
 renders PNGs. Every document change goes through FreeCADGui.doCommand, as the GUI commands do,
-so the report view shows the script a user could replay. Output folder: $IMOLD_DEMO_OUT.
+so the report view shows the script a user could replay. Then the second part, an IME touch
+panel with components, nets and routed traces (panel_demo.py, ime_panel.FCStd). Output folder:
+$IMOLD_DEMO_OUT.
 """
 
 import os
@@ -18,11 +20,10 @@ import fcgui_inside  # noqa: E402
 
 import FreeCAD  # noqa: E402
 import FreeCADGui  # noqa: E402
-from PySide import QtCore, QtGui  # noqa: E402
+from PySide import QtGui  # noqa: E402
 
 OUT = os.environ["IMOLD_DEMO_OUT"]
 MESH_SIZE = float(os.environ.get("IMOLD_DEMO_MESH_SIZE", "2.0"))
-W, H = 1200, 900
 
 # The demo traces: (object name, label, substrate points (u, v) mm, Smoothing, width mm,
 # what the design intends). Substrate coordinates: the flat sheet, centred on the mold.
@@ -35,139 +36,9 @@ TRACES = [
     ("DomeTop", "Dome top", [(-8.0, -8.0), (8.0, 8.0)], "Sketch", 1.0, "PASS"),
 ]
 
-AREAL_STOPS = ((0.0, (0, 0, 255)), (0.25, (0, 255, 255)), (0.5, (0, 255, 0)),
-               (0.75, (255, 255, 0)), (1.0, (255, 0, 0)))         # fcmesh.colormap
-STRAIN_STOPS = ((0.0, (0, 204, 0)), (0.5, (255, 255, 0)), (1.0, (255, 0, 0)))  # trace.strain_colors
-PASS_RGB, FAIL_RGB = (0, 150, 0), (220, 0, 0)
-
-
-# ---------------------------------------------------------------- painting on the PNGs
-def _font(p, size, bold=False):
-    f = p.font()
-    f.setPointSize(size)
-    f.setBold(bold)
-    p.setFont(f)
-
-
-def _colour_bar(p, x0, y0, stops, top_text, bottom_text, mid_text=None, bw=30, bh=300):
-    p.fillRect(x0 - 8, y0 - 8, 175, bh + 80, QtGui.QColor(255, 255, 255, 200))
-    grad = QtGui.QLinearGradient(0, y0 + bh, 0, y0)
-    for t, (r, g, b) in stops:
-        grad.setColorAt(t, QtGui.QColor(r, g, b))
-    p.fillRect(x0, y0, bw, bh, QtGui.QBrush(grad))
-    p.setPen(QtGui.QColor(0, 0, 0))
-    p.drawRect(x0, y0, bw, bh)
-    _font(p, 13)
-    p.drawText(x0 + bw + 8, y0 + 12, top_text)
-    p.drawText(x0 + bw + 8, y0 + bh, bottom_text)
-    if mid_text:
-        p.drawText(x0 + bw + 8, y0 + bh // 2 + 6, mid_text)
-
-
-def _title(p, lines):
-    _font(p, 16, True)
-    p.setPen(QtGui.QColor(0, 0, 0))
-    p.drawText(40, 32, lines[0])
-    _font(p, 12)
-    for i, line in enumerate(lines[1:]):
-        p.drawText(40, 54 + 18 * i, line)
-
-
-def _trace_list(p, rows, limit, y0=H - 30 - 22 * 4):
-    """One line per trace, coloured by status, bottom left."""
-    _font(p, 13, True)
-    for i, r in enumerate(rows):
-        p.setPen(QtGui.QColor(*(PASS_RGB if r["status"] == "PASS" else FAIL_RGB)))
-        p.drawText(40, y0 + 22 * i, "%s  %s: max local strain %.1f %% (limit %.0f %%), R %.2f -> %.2f ohm"
-                   % (r["status"], r["label"], 100 * r["max_local_strain"], 100 * limit,
-                      r["resistance2d_ohm"], r["resistance3d_ohm"]))
-
-
-def _mark(p, xy, text, rgb=FAIL_RGB, radius=22):
-    """Circle around a projected point with a label below right of it."""
-    x, y = xy
-    pen = QtGui.QPen(QtGui.QColor(*rgb))
-    pen.setWidth(4)
-    p.setPen(pen)
-    p.setBrush(QtCore.Qt.NoBrush)
-    p.drawEllipse(QtCore.QPointF(x, y), radius, radius)
-    _font(p, 13, True)
-    p.drawText(int(x + radius + 4), int(y - radius), text)
-
-
-_PLACED = {}   # id(painter) -> label rectangles already drawn on that image
-
-
-def _label(p, xy, text, rgb):
-    """A label on a white box up-right of a projected point, moved down past earlier labels."""
-    x, y = xy
-    _font(p, 12, True)
-    metrics = QtGui.QFontMetrics(p.font())
-    w, h = metrics.width(text) + 8, metrics.height() + 2
-    rect = QtCore.QRect(int(x) + 8, int(y) - h - 4, w, h)
-    placed = _PLACED.setdefault(id(p), [])
-    while any(rect.intersects(r) for r in placed):
-        rect.translate(0, h + 2)
-    placed.append(QtCore.QRect(rect))
-    p.fillRect(rect, QtGui.QColor(255, 255, 255, 210))
-    p.setPen(QtGui.QColor(*rgb))
-    p.drawText(rect.x() + 4, rect.y() + h - 6, text)
-
-
-class Projector:
-    """World point (mm) -> pixel of a W x H saveImage, from the current camera."""
-
-    def __init__(self, view):
-        self.cam = view.getCameraNode()
-
-    def __call__(self, point):
-        from pivy import coin
-        vv = self.cam.getViewVolume(float(W) / H)
-        out = vv.projectToScreen(coin.SbVec3f(float(point[0]), float(point[1]), float(point[2])))
-        x, y = out.getValue()[:2]
-        return (x * W, (1.0 - y) * H)
-
-
-def paint(png, painter_fn):
-    img = QtGui.QImage(png)
-    p = QtGui.QPainter(img)
-    p.setRenderHint(QtGui.QPainter.Antialiasing)
-    try:
-        painter_fn(p)
-    finally:
-        _PLACED.pop(id(p), None)
-        p.end()
-    img.save(png)
-
-
-# ---------------------------------------------------------------- rendering
-def show_only(objs, visible):
-    for o in objs:
-        o.ViewObject.Visibility = o.Name in visible
-
-
-def render(view, path, orient=None, fit=True, zoom_out=1.25):
-    if orient:
-        getattr(view, orient)()
-    if fit:
-        FreeCADGui.SendMsgToActiveView("ViewFit")
-        # ViewFit fills the image; leave room so the model stays clear of the legend's backdrop
-        cam = view.getCameraNode()
-        if hasattr(cam, "height"):
-            cam.height.setValue(cam.height.getValue() * zoom_out)
-    fcgui_inside.pump(0.5)
-    view.saveImage(path, W, H, "White")
-    return path
-
-
-def fit_to(view, objs):
-    """Fit the view to some objects (ViewSelection), then clear the selection highlight."""
-    FreeCADGui.Selection.clearSelection()
-    for o in objs:
-        FreeCADGui.Selection.addSelection(o)
-    FreeCADGui.SendMsgToActiveView("ViewSelection")
-    FreeCADGui.Selection.clearSelection()
-    fcgui_inside.pump(0.3)
+from demo_paint import (AREAL_STOPS, FAIL_RGB, PASS_RGB, STRAIN_STOPS,  # noqa: E402
+                        Projector, _colour_bar, _font, _label, _mark, _title, _trace_list,
+                        fit_to, paint, render, show_only)
 
 
 def body(r):
@@ -436,9 +307,14 @@ def body(r):
     from ImoldWorkbench.app.atomic_write import save_document, write_json
     save_document(doc, fcstd)
     summary["document"] = os.path.basename(fcstd)
+    # The second part: an IME touch panel with parts, nets and routed traces.
+    import panel_demo
+    summary["ime_panel"] = panel_demo.run(OUT)
     write_json(os.path.join(OUT, "summary.json"), summary)
     r["summary"] = summary
-    r["files"] = [fcstd, os.path.join(OUT, "summary.json")] + list(pngs.values())
+    r["files"] = [fcstd, os.path.join(OUT, "summary.json")] + list(pngs.values()) + [
+        os.path.join(OUT, f) for f in [summary["ime_panel"]["document"]]
+        + list(summary["ime_panel"]["renders"].values())]
     r["ok"] = True
 
 

@@ -1,13 +1,17 @@
 """iMold demo (`make demo`): map a demo mold and check four traces in the real FreeCAD GUI (Xvfb).
 
 Writes demo/out/: demo.FCStd, summary.json, traces_3d.png, traces_closeup.png,
-formed_stretch.png, substrate_stretch.png, overview.png, freecad.log. Then
+formed_stretch.png, substrate_stretch.png, overview.png, ime_panel.FCStd, panel_3d.png,
+panel_sheet.png, panel_safe_zones.png, report.json, panel_report.json, freecad.log. Then
 1. reopens demo.FCStd in FreeCAD without the GUI and checks that the map rebuilt from the saved
    meshes, the traces' Status values and the "iMold report" sheet match summary.json;
 2. runs the headless check `python -m ImoldWorkbench check demo/out/demo.FCStd --json
    demo/out/report.json`. The demo has one trace that fails by design, so the expected result
    is exit code 1 with exactly one FAIL and the other traces PASS; anything else (exit 0, 2, a
-   crash, other statuses or numbers than the GUI computed) is a demo failure.
+   crash, other statuses or numbers than the GUI computed) is a demo failure;
+3. runs the same check on ime_panel.FCStd (the IME touch panel: parts, nets, routed traces):
+   exit 1 with exactly the LED put on the wall failing, every other part, net and trace
+   passing, and the nets' statuses and resistances as the GUI computed.
 Exit code 0 on success, 1 on failure (reason printed). Options: --mesh-size MM, --timeout S.
 """
 
@@ -23,7 +27,10 @@ import fcgui  # noqa: E402
 
 OUT = os.path.join(REPO, "demo", "out")
 PRODUCTS = ("demo.FCStd", "summary.json", "traces_3d.png", "traces_closeup.png",
-            "formed_stretch.png", "substrate_stretch.png", "overview.png", "report.json")
+            "formed_stretch.png", "substrate_stretch.png", "overview.png", "report.json",
+            "ime_panel.FCStd", "panel_3d.png", "panel_sheet.png", "panel_safe_zones.png",
+            "panel_report.json")
+CHECKED_LATER = ("report.json", "panel_report.json")
 CHECK_EXPECTED_EXIT = 1   # one trace fails by design: `check` must say so with exit code 1
 
 
@@ -117,6 +124,42 @@ def run_check_cli(fcstd, report_path, summary):
     return proc.returncode, problems
 
 
+def run_panel_check(fcstd, report_path, panel):
+    """`check` on the IME panel in a fresh process: exit 1, exactly the wall part failing, every
+    net and trace passing, statuses and resistances as in the GUI; list of problems."""
+    cmd = [sys.executable, "-m", "ImoldWorkbench", "check", fcstd, "--json", report_path]
+    print("demo: " + " ".join(os.path.relpath(c, REPO) if os.path.isabs(c) else c for c in cmd),
+          flush=True)
+    proc = subprocess.run(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          timeout=600)
+    problems = []
+    if proc.returncode != 1:
+        problems.append("check exited with %d, expected 1 (the wall part fails by design): %s"
+                        % (proc.returncode, proc.stdout.decode("utf-8", "replace")[-1500:]))
+    if not os.path.isfile(report_path):
+        return problems + ["check wrote no %s" % report_path]
+    with open(report_path) as fh:
+        report = json.load(fh)
+    failing = sorted(c["reference"] for c in report["components"] if c["status"] != "PASS")
+    if failing != [panel["wall_part"]]:
+        problems.append("failing parts %s, expected only %s" % (failing, panel["wall_part"]))
+    bad = [(n["net"], n["status"], n["reasons"]) for n in report["nets"] if n["status"] != "PASS"]
+    bad += [(t["label"], t["status"], t["reasons"]) for t in report["traces"]
+            if t["status"] != "PASS"]
+    if bad:
+        problems.append("not passing: %s" % bad)
+    gui = {n["name"]: n for n in panel["nets"]}
+    for n in report["nets"]:
+        g = gui.get(n["name"])
+        if g is None or g["status"] != n["status"] or (
+                (g["resistance3d_ohm"] is None) != (n["resistance3d_ohm"] is None)) or (
+                g["resistance3d_ohm"] is not None
+                and abs(g["resistance3d_ohm"] - n["resistance3d_ohm"])
+                > 1e-9 * max(1.0, g["resistance3d_ohm"])):
+            problems.append("net %s differs between the GUI and check" % n["net"])
+    return problems
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mesh-size", type=float, default=2.0, help="target edge length, mm")
@@ -140,7 +183,7 @@ def main(argv=None):
         why = "no result (crash or timeout)" if result is None else result.get("error")
         print("demo: FAILED in the FreeCAD GUI: %s\nlog: %s\n%s" % (why, log_path, log[-2000:]))
         return 1
-    missing = [n for n in PRODUCTS if n != "report.json"
+    missing = [n for n in PRODUCTS if n not in CHECKED_LATER
                and not os.path.isfile(os.path.join(OUT, n))]
     if missing:
         print("demo: FAILED, missing outputs: %s" % ", ".join(missing))
@@ -177,6 +220,26 @@ def main(argv=None):
         return 1
     print("demo: headless check exited with %d as expected (one trace fails by design); "
           "report.json matches the GUI's numbers" % code)
+    panel = summary["ime_panel"]
+    print("demo: IME panel: %d parts, %d nets, %d traces routed in %.1f s (netlist import, "
+          "placement, routing, check)" % (panel["component_summary"]["total"],
+                                          panel["net_summary"]["total"],
+                                          panel["trace_summary"]["total"], panel["seconds"]))
+    for c in panel["components"]:
+        print("demo:   part %-4s %-22s %s at (%.1f, %.1f) mm%s" % (
+            c["reference"], c["package"], c["status"], c["x_mm"], c["y_mm"],
+            "  (" + "; ".join(c["reasons"]) + ")" if c["reasons"] else ""))
+    for n in panel["nets"]:
+        print("demo:   net  %-9s %s, %d traces, R %s ohm" % (
+            n["net"], n["status"], len(n["traces"]),
+            "-" if n["resistance3d_ohm"] is None else "%.2f" % n["resistance3d_ohm"]))
+    problems = run_panel_check(os.path.join(OUT, "ime_panel.FCStd"),
+                               os.path.join(OUT, "panel_report.json"), panel)
+    if problems:
+        print("demo: FAILED IME panel check: " + "; ".join(problems))
+        return 1
+    print("demo: headless check of ime_panel.FCStd exited with 1 as expected (%s on the wall "
+          "fails by design; every other part, net and trace passes)" % panel["wall_part"])
     for name in PRODUCTS:
         print("demo: wrote %s" % os.path.join(OUT, name))
     return 0

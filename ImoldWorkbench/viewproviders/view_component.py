@@ -47,6 +47,32 @@ class ViewProviderComponent(ViewProviderBase):
         if prop in ("Shape", "StatusColor", "SubstrateView"):
             apply_colors(obj)
 
+    def setEdit(self, vobj, mode=0):
+        """Open the component's task panel (edit package, reference, position ...)."""
+        if mode != 0:
+            return None
+        obj = vobj.Object
+        if obj.Setup is None:
+            return False
+        from ImoldWorkbench.taskpanels.task_component import open_panel
+        open_panel(obj.Setup, obj)
+        return True
+
+    def unsetEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None
+        try:
+            import FreeCADGui
+            FreeCADGui.Control.closeDialog()
+        except Exception:  # no dialog open
+            pass
+        return True
+
+    def doubleClicked(self, vobj):
+        import FreeCADGui
+        FreeCADGui.ActiveDocument.setEdit(vobj.Object.Name, 0)
+        return True
+
     def onDelete(self, vobj, subelements):
         obj = vobj.Object
         doc = obj.Document

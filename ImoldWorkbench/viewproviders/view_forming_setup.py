@@ -32,13 +32,15 @@ def draw_lines_over(mesh_obj):
         pass
 
 
-def _ask_delete_dependents(setup, traces, sketches):
-    """Ask whether the traces and substrate sketches drawn on a setup go with it (they mean
-    nothing without its map). True = delete them too."""
+def _ask_delete_dependents(setup, traces, sketches, parts=(), nets=()):
+    """Ask whether the traces, substrate sketches, components and nets drawn on a setup go with
+    it (they mean nothing without its map). True = delete them too."""
     from ImoldWorkbench.gui.messages import ask
-    return ask("Also delete the %d trace(s) and %d substrate sketch(es) drawn on '%s'?\n\n"
-               "They need its forming map; kept, they show errors until linked to another setup."
-               % (len(traces), len(sketches), setup.Label), default_yes=True)
+    return ask("Also delete the %d trace(s), %d substrate sketch(es), %d component(s) and %d "
+               "net(s) on '%s'?\n\nThey need its forming map; kept, they show errors until "
+               "linked to another setup."
+               % (len(traces), len(sketches), len(parts), len(nets), setup.Label),
+               default_yes=True)
 
 
 class ViewProviderFormingSetup(ViewProviderBase):
@@ -104,11 +106,27 @@ class ViewProviderFormingSetup(ViewProviderBase):
         traces = [o for o in obj.InList if getattr(o, "Setup", None) == obj
                   and object_types.is_of_type(o, object_types.TRACE)]
         sketches = [o for o in obj.InList if getattr(o, "ImoldSetup", None) == obj]
-        if (traces or sketches) and _ask_delete_dependents(obj, traces, sketches):
+        parts = [o for o in obj.InList if getattr(o, "Setup", None) == obj
+                 and object_types.is_of_type(o, object_types.COMPONENT)]
+        nets = [o for o in obj.InList if getattr(o, "Setup", None) == obj
+                and object_types.is_of_type(o, object_types.NET)]
+        # a safe-zone overlay is a view of this setup's map only: it goes with it
+        from ImoldWorkbench.objects.safe_zone_overlay import remove_safe_zones
+        remove_safe_zones(obj)
+        if (traces or sketches or parts or nets) and _ask_delete_dependents(
+                obj, traces, sketches, parts, nets):
+            from ImoldWorkbench.objects.component import remove_component
+            from ImoldWorkbench.objects.net import remove_net
             from ImoldWorkbench.objects.trace import remove_trace
+            for n in nets:
+                if doc.getObject(n.Name) is not None:
+                    remove_net(n)
             for t in traces:
                 if doc.getObject(t.Name) is not None:
                     remove_trace(t)
+            for c in parts:
+                if doc.getObject(c.Name) is not None:
+                    remove_component(c)
             for sk in sketches:
                 if doc.getObject(sk.Name) is not None:
                     doc.removeObject(sk.Name)

@@ -77,6 +77,7 @@ def test_deleting_a_sketch_edge_or_a_trace_keeps_the_others_and_the_report_right
 def test_deleting_the_setup_offers_to_delete_its_traces_and_sketch(gui):
     d = gui["setup_deleted"]
     assert d["setup_gone"] and d["mold_visible"]
-    assert any("Also delete the 2 trace(s) and 1 substrate sketch(es)" in a for a in d["asked"])
+    assert any("Also delete the 2 trace(s), 1 substrate sketch(es), 0 component(s) and 0 net(s)"
+               in a for a in d["asked"])
     assert d["traces_left"] == [] and d["hotspots_left"] == [] and d["sketch_gone"]
     assert d["sheet"][1:] == []          # the report has no rows left
