@@ -23,6 +23,7 @@ import FreeCAD
 import FreeCADGui
 from PySide import QtCore, QtGui
 
+from ImoldWorkbench.app import footprint_library
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.doc_commands import console_value, run_in_transaction
 from ImoldWorkbench.gui.messages import message, status
@@ -30,6 +31,7 @@ from ImoldWorkbench.gui.panel_widgets import (ACTIVE, OkCancelPanel, close_dialo
                                               object_expr, panel_lost_document, with_wait_cursor)
 from ImoldWorkbench.objects import component_geometry as cg
 from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.objects import placement_queries, stored_map
 from ImoldWorkbench.objects import safe_zone_overlay as szo
 
 VAR_COMPONENT = "_imold_comp"
@@ -110,7 +112,6 @@ class ComponentTaskPanel(OkCancelPanel):
     component; with ``component`` it edits that one."""
 
     def __init__(self, setup, component=None):
-        from ImoldWorkbench import api
         self.setup, self.component = setup, component
         self.doc = setup.Document
         self.undo0 = len(self.doc.UndoNames)
@@ -118,7 +119,7 @@ class ComponentTaskPanel(OkCancelPanel):
         self.last_check = None
         self.last_suggestion = None
         self.last_pick = None           # {object, point (3D mm), sheet (x, y)} of the last pick
-        self._names = api.footprint_names(parametric_examples=True)
+        self._names = footprint_library.footprint_names(parametric_examples=True)
         self._zones_timer = QtCore.QTimer()
         self._zones_timer.setSingleShot(True)
         self._zones_timer.timeout.connect(self._update_zones)
@@ -227,14 +228,13 @@ class ComponentTaskPanel(OkCancelPanel):
             self._schedule_zones()
 
     def _filter(self, text=None):
-        from ImoldWorkbench import api
         text = self.search.text() if text is None else text
         keep = self.package()
         names = filter_names(self._names, text)
         typed = text.strip()
         if typed and typed not in names:
             try:
-                api.footprint(typed)          # a parametric or KiCad name that resolves
+                footprint_library.footprint(typed)          # a parametric or KiCad name that resolves
                 names.insert(0, typed)
             except Exception:
                 pass
@@ -258,14 +258,13 @@ class ComponentTaskPanel(OkCancelPanel):
         return False
 
     def _package_changed(self, *_):
-        from ImoldWorkbench import api
         name = self.package()
         self.footprint = None
         if not name:
             self.package_info.setText("No package matches the search.")
         else:
             try:
-                self.footprint = api.footprint(name)
+                self.footprint = footprint_library.footprint(name)
                 self.package_info.setText(footprint_summary(self.footprint))
             except Exception as exc:
                 self.package_info.setText(str(exc))
@@ -288,13 +287,12 @@ class ComponentTaskPanel(OkCancelPanel):
 
     def _changed(self, *_):
         """Run the placement check for the fields and show it."""
-        from ImoldWorkbench import api
         self.last_check = None
         if self.footprint is None:
             self._show_check("ERROR", ["choose a package"])
             return
         try:
-            c = api.check_placement(self.setup, self.footprint, self.position(),
+            c = placement_queries.check_placement(self.setup, self.footprint, self.position(),
                                     field_value(self.rotation), limits=self.limits())
         except Exception as exc:
             self._show_check("ERROR", [str(exc)])
@@ -336,7 +334,6 @@ class ComponentTaskPanel(OkCancelPanel):
 
     def suggest_placement(self):
         """Move the fields to the nearest passing spot; say how far, or why there is none."""
-        from ImoldWorkbench import api
         from ImoldWorkbench.Solver.safe_zones import NoPlacement
         from ImoldWorkbench.Solver.safe_zones import suggest_placement as solver_suggest
         self.last_suggestion = None
@@ -350,7 +347,7 @@ class ComponentTaskPanel(OkCancelPanel):
         try:
             occupied = [cg.courtyard(o) for o in self._others()]
             u, v, r, moved = with_wait_cursor(lambda: solver_suggest(
-                api.get_forming_map(self.setup), self.footprint, x, y, rotations=rotations,
+                stored_map.get_forming_map(self.setup), self.footprint, x, y, rotations=rotations,
                 limits=self.limits(), occupied=occupied, rotation=rot))
         except (NoPlacement, ValueError) as exc:
             self.suggest_line.setText("No placement found: %s" % exc)
@@ -374,7 +371,6 @@ class ComponentTaskPanel(OkCancelPanel):
         """Sheet (x, y) mm of a clicked 3D point (global) on obj, or None if obj is not the
         substrate, the formed part or the mold (nor an overlay of them)."""
         import numpy as np
-        from ImoldWorkbench import api
         from ImoldWorkbench.Solver.curves import pull_back
         setup = self.setup
         p = FreeCAD.Vector(*point)
@@ -389,7 +385,7 @@ class ComponentTaskPanel(OkCancelPanel):
             local = setup.SubstrateMesh.Placement.inverse().multVec(p)
             return float(local.x), float(local.y)
         if surface == "Formed":
-            fmap = api.get_forming_map(setup)
+            fmap = stored_map.get_forming_map(setup)
             uv = pull_back(fmap, np.array([[p.x, p.y, p.z]]))
             return float(uv[0, 0]), float(uv[0, 1])
         return None

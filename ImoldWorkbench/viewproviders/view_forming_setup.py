@@ -5,32 +5,8 @@ No Qt at module level (make_forming_setup imports it under FreeCAD.GuiUp).
 """
 
 from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.viewproviders.polygon_offset import draw_lines_over
 from ImoldWorkbench.viewproviders.view_base import ViewProviderBase
-
-OFFSET_NODE = "iMoldPolygonOffset"
-
-
-def draw_lines_over(mesh_obj):
-    """Push a result mesh's faces slightly back in depth, so traces, sketches and hot spots
-    lying exactly on it are drawn over it instead of flickering half-hidden (display only: a
-    Coin SoPolygonOffset in its view, added once; not saved)."""
-    vobj = getattr(mesh_obj, "ViewObject", None)
-    if vobj is None:
-        return
-    try:
-        from pivy import coin
-        root = vobj.RootNode
-        for k in range(root.getNumChildren()):
-            if root.getChild(k).getName() == OFFSET_NODE:
-                return
-        node = coin.SoPolygonOffset()
-        node.setName(OFFSET_NODE)
-        node.factor.setValue(1.0)
-        node.units.setValue(2.0)
-        root.insertChild(node, 0)
-    except Exception:   # display only
-        pass
-
 
 def _ask_delete_dependents(setup, traces, sketches, parts=(), nets=()):
     """Ask whether the traces, substrate sketches, components and nets drawn on a setup go with

@@ -46,7 +46,7 @@ class ViewProviderSafeZoneOverlay(ViewProviderBase):
 def apply_view(obj):
     """Offset and colour binding (again: a restored view drops both)."""
     from ImoldWorkbench.app import fcmesh
-    from ImoldWorkbench.viewproviders.view_forming_setup import draw_lines_over
+    from ImoldWorkbench.viewproviders.polygon_offset import draw_lines_over
     _offset_over(obj)
     setup = getattr(obj, "Setup", None)
     if setup is not None:
