@@ -13,9 +13,12 @@ obstacles: the route goes round the ridge's end), "obstacles" (the same with ano
 buffered trace and a pad beside both ridge ends: the test's case) and, on the ridge, "blocked"
 (walls over both ends: no passing route, the least-cost one crosses the ridge).
 
-Timings: "graph" = RouteGraph build plus the per-map crossing index and point locator on a
-fresh FormingMap.from_arrays (min of 3); "route" = route() on a map whose graph is built, min
-and median wall time of 5 runs, and the median CPU time of this process (the machine is shared:
+Timings: "graph" = RouteGraph build (Jacobians) plus the per-map crossing index and point
+locator on a fresh FormingMap.from_arrays (min of 3); "lattice" = the routing lattice of the
+default width/clearance (0.5/0.5 mm) on it (per map and pitch, also min of 3); "route" =
+route() on a map whose graph and lattice are built (obstacle masking, search window, Dijkstra,
+shortcuts, tightening, smoothing, verification: everything per call), min and median wall
+time of 5 runs, and the median CPU time of this process (the machine is shared:
 CPU time is the steadier number under load). --write appends the printout to
 bench/RESULTS_placement.md.
 """
@@ -36,6 +39,7 @@ sys.path.insert(0, ROOT)
 from ImoldWorkbench.Solver import FormingMap, solve_forming_map  # noqa: E402
 from ImoldWorkbench.Solver.curves import substrate_index  # noqa: E402
 from ImoldWorkbench.Solver.routing import route, route_graph  # noqa: E402
+from ImoldWorkbench.Solver.routing_lattice import lattice, lattice_pitch  # noqa: E402
 
 TARGET = 0.5
 HEADER = """
@@ -44,7 +48,8 @@ HEADER = """
 `bench/bench_route.py`: one strain-aware route (ImoldWorkbench/Solver/routing.py) across the
 ridge mold of tests/solver/test_solver_routing.py at ~20k and ~100k triangles, and across the
 stored 100k hemisphere cap. Target: < 0.5 s per route with the map's graph built (the graph
-build is timed separately; it happens once per map). "free" goes round the ridge's end,
+build is timed separately; it happens once per map, the lattice once per map and pitch).
+"free" goes round the ridge's end,
 "obstacles" adds another net's trace and a pad there, "blocked" walls both ends off so the
 route must cross the ridge (the slow case: the strain limit binds all along the crossing, so
 the route needs many control points, each shortcut and control-point move evaluated exactly).
@@ -104,18 +109,22 @@ def run():
     say("- machine: %s, %d cores (shared), Python %s, numpy %s; uptime before: %s"
         % (platform.machine(), os.cpu_count(), platform.python_version(), np.__version__, up))
     for name, V, F, uv, what, a, b, ridge in maps():
-        builds = []
+        builds, lats = [], []
         for _ in range(3):
             fm = FormingMap.from_arrays(V, F, uv, validate=False)
             t = time.perf_counter()
-            route_graph(fm)
+            g = route_graph(fm)
             substrate_index(fm)
             fm.locator
             builds.append(time.perf_counter() - t)
-        g = route_graph(fm)
-        say("- %s: %s; %d triangles, %d vertices, %d graph edges; graph build min %.3f s "
-            "(runs %s)" % (name, what, len(F), len(V), len(g.edges), min(builds),
-                           ", ".join("%.3f" % x for x in builds)))
+            t = time.perf_counter()
+            lat = lattice(fm, lattice_pitch(fm, 0.5, 0.5), g.A)
+            lats.append(time.perf_counter() - t)
+        say("- %s: %s; %d triangles, %d vertices; graph build min %.3f s (runs %s); lattice "
+            "pitch %.3f mm, %d x %d nodes, build min %.3f s (runs %s)"
+            % (name, what, len(F), len(V), min(builds), ", ".join("%.3f" % x for x in builds),
+               lat.pitch, lat.shape[0], lat.shape[1], min(lats),
+               ", ".join("%.3f" % x for x in lats)))
         mid = 0.5 * (a + b)
         cases = [("free", [])]
         if ridge:

@@ -2,22 +2,28 @@
 and keeps its clearance to other copper, on a FormingMap (V (n,3) on S, F (m,3), uv (n,2)).
 All lengths are sheet (printed, 2D) mm. Method:
 
-1. Graph (built once per map, cached while the map lives): the mesh vertices, joined by every
-   mesh edge and by the diagonal across every pair of triangles sharing an edge whose quad is
-   convex (16 directions instead of 8 on a grid, so paths zig-zag less). A graph edge is two
-   pieces, each inside one triangle where the map is affine, so a piece's strain
-   L3D / L2D - 1 is exact; the edge costs sum(piece L2D * penalty(strain)).
-2. Per call: the edges closer than r_o = width/2 + clearance_o to an obstacle o are removed
-   (exact segment-polygon distances, candidates from a cKDTree of edge midpoints); start and
-   end join as two extra nodes linked by clear straight segments to the vertices within two
-   median edge lengths (and to each other); scipy.sparse.csgraph.dijkstra from the start
-   gives the least-cost vertex path.
+1. Search graph (routing_lattice.py): a regular 8-connected lattice over the sheet at a pitch
+   from the width and clearance ((width/2 + clearance)/2, rounded down to a power of sqrt 2;
+   at most MAX_NODES nodes), built once per (map, pitch) and cached; an edge costs its length
+   x the trapezoid mean of penalty(|A_t u| - 1) of the triangles of its two nodes (A_t the
+   3x2 Jacobian uv -> S of triangle t, u the edge direction). The mesh graph of earlier
+   versions (RouteGraph: mesh edges + diagonals, exact two-piece costs) stays available
+   through route_graph; route() uses it only for its per-triangle Jacobians and the exact
+   segment costing (RouteGraph.segments).
+2. Per call: obstacles become node masks (exact capsule rows, margin half an edge so that an
+   edge between two unblocked nodes keeps every clearance); only the nodes in the ellipse of
+   paths costing <= C take part (C grown until a path is found: the least-cost path of the
+   whole lattice, see routing_lattice.py); start and end join as two extra nodes linked by
+   clear straight segments (exact) to the unblocked nodes within LINK_PITCHES pitches (the
+   radius doubled up to max(LINK_EDGES median mesh edges, 16 pitches) while none is clear),
+   and to each other; scipy.sparse.csgraph.dijkstra gives the least-cost lattice path, whose
+   straight runs are merged.
 3. Simplify: greedy shortcutting of that path into few control points. A straight shortcut
-   i -> j is accepted when it stays on the sheet, keeps every clearance, its strain (exact
-   pieces between its mesh-edge crossings, |A_t d| - 1 with A_t the 3x2 Jacobian of uv -> S of
-   each triangle crossed) stays within max(limit, the strain of the path part it replaces) and
-   its cost is no higher. The control points then move off the graph's vertices while that
-   holds and the cost drops (_tighten), which pulls corners onto the clearance zones' edges.
+   i -> j is accepted when it stays on the sheet, keeps every clearance (routing_geometry's
+   KeepoutSet: exact distances), its strain (exact pieces between its mesh-edge crossings,
+   |A_t d| - 1 of each triangle crossed) stays within max(limit, the strain of the path part
+   it replaces) and its cost is no higher. The control points then move while that holds and
+   the cost drops (_tighten), which pulls corners onto the clearance zones' edges.
 4. Smooth with four-point subdivision (curves.four_point_subdivide, ``levels``) and verify the
    result (on the sheet, clearances, within ``max_deviation`` of the control polyline, max
    local strain over ``window`` mm as strain.evaluate_trace defines it). Where it fails,
@@ -29,8 +35,7 @@ penalty (strain_penalty): 1 for strain <= 0, 1 + GAIN (strain / limit)^POWER up 
 (1.05 at half of it, 1 + GAIN at it: mild strain costs little, near the limit a detour pays),
 BARRIER (1 + (strain - limit) / limit) above: finite, so a route exists when every way
 crosses the limit (the least length-weighted excess wins), and a failing edge is taken only
-when every passing way costs BARRIER / (1 + GAIN) (250) times more. Graph pieces within the
-limit keep every window within it: a window's strain is a length-weighted mean of pieces'.
+when every passing way costs BARRIER / (1 + GAIN) (250) times more.
 
 Obstacles: polygons (k >= 3, regions), segments (k = 2) or points (k = 1), sheet mm, with an
 optional own clearance (Obstacle). An obstacle whose polygon contains the start or end is that
@@ -46,31 +51,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.ndimage import binary_dilation
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from .curves import MAX_LEVELS, CurveError, attach_curve, four_point_subdivide, substrate_index
-from .placement import points_in_polygon
+from .routing_geometry import Keepout, KeepoutSet, RouteError, keepouts
+from .routing_geometry import cross2 as _cross
+from .routing_geometry import point_segment as _point_segment
+from .routing_lattice import has_lattice, lattice, lattice_pitch
 from .strain import DEFAULT_WINDOW, affine_maps, evaluate_trace
 
 GAIN = 3.0
 POWER = 4
 BARRIER = 1000.0
-LINK_EDGES = 2.0        # endpoint link radius, in median mesh edge lengths
+LINK_EDGES = 2.0        # largest endpoint link radius, in median mesh edge lengths ...
+LINK_PITCHES = 2.5      # ... first link radius, in lattice pitches
+WINDOW0 = 1.3           # first search ellipse: paths up to 1.3 x straight (+ 16 pitches)
 MAX_CANDIDATES = 32     # shortcut targets tested at once in a gap
 MAX_FIX_ROUNDS = 10
 GAIN_MIN = 1e-5        # smallest relative cost gain worth a move
 FAIL_SLACK = 0.005      # strain a failing route's smoothing may add to its polyline's
 TIGHTEN_ROUNDS = 24     # batched control-point moves (odd and even points alternate)
 
-
-class RouteError(ValueError):
-    """No route can be made (endpoint off the sheet or walled in, obstacles disconnect the
-    endpoints); ``where`` is the offending sheet point (x, y) mm when there is one."""
-
-    def __init__(self, message, where=None):
-        self.where = None if where is None else tuple(float(v) for v in where)
-        super().__init__(message)
+_Keepout = Keepout      # the names of earlier versions
 
 
 @dataclass(frozen=True)
@@ -127,118 +131,41 @@ def strain_penalty(strain, limit):
     return np.where(e <= 1.0, below, BARRIER * e)
 
 
-def _cross(a, b):
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _point_segment(x, a, b):
-    """Distance from points x to segments a-b (broadcast (...,2) arrays)."""
-    ab, ax = b - a, x - a
-    den = ab[..., 0] ** 2 + ab[..., 1] ** 2
-    t = np.clip((ax[..., 0] * ab[..., 0] + ax[..., 1] * ab[..., 1]) /
-                np.where(den > 0, den, 1.0), 0.0, 1.0)
-    d = ax - t[..., None] * ab
-    return np.hypot(d[..., 0], d[..., 1])
-
-
-def _segment_distance(P, Q, A, B):
-    """Distances between segments P-Q and A-B (broadcast (...,2) arrays); 0 where they
-    cross."""
-    d = np.minimum(np.minimum(_point_segment(P, A, B), _point_segment(Q, A, B)),
-                   np.minimum(_point_segment(A, P, Q), _point_segment(B, P, Q)))
-    o1, o2 = _cross(Q - P, A - P), _cross(Q - P, B - P)
-    o3, o4 = _cross(B - A, P - A), _cross(B - A, Q - A)
-    d[(o1 * o2 < 0) & (o3 * o4 < 0)] = 0.0
-    return d
-
-
-class _Keepout:
-    """One obstacle prepared for distance queries: boundary segments a-b (j,2), radius r
-    (mm the centre line must keep), inflated bounding box."""
-
-    def __init__(self, index, polygon, radius, name):
-        p = np.asarray(polygon, dtype=float).reshape(-1, 2)
-        if len(p) == 0 or not np.all(np.isfinite(p)):
-            raise RouteError(f"obstacle {index} needs finite (k,2) sheet points, got {p.shape}")
-        if len(p) > 2 and np.allclose(p[0], p[-1]):
-            p = p[:-1]                          # a closed ring given with its first point again
-        self.index, self.poly, self.r = index, p, float(radius)
-        self.label = f"obstacle {index}" + (f" ({name})" if name else "")
-        self.region = len(p) >= 3
-        self.a = p[:1] if len(p) == 2 else p                     # boundary segments a-b
-        self.b = np.roll(p, -1, axis=0) if self.region else p[-1:]
-        self.lo, self.hi = p.min(axis=0) - self.r, p.max(axis=0) + self.r
-
-    def contains(self, pts):
-        return points_in_polygon(pts, self.poly) if self.region else np.zeros(len(pts), bool)
-
-    def distance(self, p, q):
-        """Distance (k,) of segments p-q (k,2) to the obstacle (0 inside a region)."""
-        out = _segment_distance(p[:, None], q[:, None], self.a[None], self.b[None]).min(axis=1)
-        if self.region and len(p):
-            out[self.contains(p)] = 0.0
-        return out
-
-    def blocked(self, tree, p, q, half_len, spacing):
-        """Ids of segments p-q (E,2) closer than r to the obstacle; ``tree`` holds their
-        midpoints, half_len bounds their half lengths. Candidates come from boundary samples
-        every <= spacing mm, each paired with its own boundary segment only (a segment within
-        r of boundary point x lies within r + half_len + spacing/2 of x's nearest sample);
-        segments deep inside a region are found by their midpoints."""
-        seg = np.linalg.norm(self.b - self.a, axis=1)
-        n = np.maximum(np.ceil(seg / spacing).astype(np.int64), 1)
-        own = np.repeat(np.arange(len(seg)), n)
-        t = (np.arange(len(own)) - np.repeat(np.cumsum(n) - n, n)) / n[own]
-        samples = self.a[own] + t[:, None] * (self.b - self.a)[own]
-        step = float(np.max(seg / n))
-        hits = tree.query_ball_point(samples, 0.5 * step + self.r + half_len)
-        cnt = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-        out = []
-        if cnt.sum():
-            item = np.fromiter((i for h in hits for i in h), dtype=np.int64, count=int(cnt.sum()))
-            key = np.unique(item * len(seg) + np.repeat(own, cnt))
-            item, edge = key // len(seg), key % len(seg)
-            d = _segment_distance(p[item], q[item], self.a[edge], self.b[edge])
-            out.append(np.unique(item[d < self.r]))
-        if self.region:
-            c = 0.5 * (self.poly.min(axis=0) + self.poly.max(axis=0))
-            rad = float(np.max(np.linalg.norm(self.poly - c, axis=1)))
-            ids = np.asarray(tree.query_ball_point(c, rad), dtype=np.int64)
-            if len(ids):
-                out.append(ids[self.contains(0.5 * (p[ids] + q[ids]))])
-        return np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
-
-
 def _obstacles(obstacles, width, clearance):
-    """[_Keepout] from Obstacle records, (polygon, clearance) tuples or bare polygons."""
-    out = []
-    for i, o in enumerate(obstacles):
-        name = ""
-        if isinstance(o, Obstacle):
-            poly, clr, name = o.polygon, o.clearance, o.name
-        elif isinstance(o, tuple) and len(o) == 2 and np.ndim(o[1]) == 0:
-            poly, clr = o
-        else:
-            poly, clr = o, None
-        clr = clearance if clr is None else float(clr)
-        if not (math.isfinite(clr) and clr >= 0):
-            raise RouteError(f"obstacle {i} clearance must be a finite number >= 0 mm, got {clr}")
-        out.append(_Keepout(i, poly, 0.5 * width + clr, name))
-    return out
+    """[Keepout] from Obstacle records, (polygon, clearance) tuples or bare polygons."""
+    return keepouts(obstacles, width, clearance, Obstacle)
 
 
 class RouteGraph:
-    """Per-map routing data: graph edges (E,2) vertex ids, per edge two pieces with 2D
-    lengths ``plen`` (E,2) mm and strains ``peps`` (E,2) (halves of a mesh edge),
-    cKDTrees of vertices and of edge midpoints, A (m,3,2) per-triangle Jacobians uv -> S,
-    median mesh edge ``h`` mm, build ``seconds``."""
+    """Per-map routing data: A (m,3,2) per-triangle Jacobians uv -> S, median mesh edge ``h``
+    mm, exact segment costing (segments), build ``seconds``; and, built on first use (route()
+    does not need it since the lattice replaced it as the search graph), the mesh graph:
+    edges (E,2) vertex ids, per edge two pieces with 2D lengths ``plen`` (E,2) mm and strains
+    ``peps`` (E,2) (halves of a mesh edge), cKDTrees of edge midpoints ``edge_tree`` and of
+    vertices ``vertex_tree``, ``half_len`` the longest half edge."""
 
     def __init__(self, fmap):
         t0 = time.perf_counter()
         uv, V, F = fmap.uv, fmap.vertices, fmap.faces
-        e, ef = fmap.mesh.edges, fmap.mesh.edge_faces
+        e = fmap.mesh.edges
+        self._fmap = weakref.ref(fmap)
         self.A = affine_maps(uv, V, F, np.arange(len(F)))
         self.h = float(np.median(np.linalg.norm(uv[e[:, 1]] - uv[e[:, 0]], axis=1)))
+        self._mesh_graph = None
+        self.seconds = time.perf_counter() - t0
+
+    def __getattr__(self, name):
+        if name in ("edges", "plen", "peps", "half_len", "edge_tree", "vertex_tree"):
+            if self.__dict__.get("_mesh_graph") is None:
+                self._mesh_graph = self._build_mesh_graph()
+            return self._mesh_graph[name]
+        raise AttributeError(name)
+
+    def _build_mesh_graph(self):
+        """The mesh graph's arrays (see the class docstring) as a dict."""
+        fmap = self._fmap()
+        uv, V, F = fmap.uv, fmap.vertices, fmap.faces
+        e, ef = fmap.mesh.edges, fmap.mesh.edge_faces
         # Diagonals: the two corners opposite an interior edge, kept where the straight line
         # between them crosses that edge's interior (a convex quad), so it stays in the pair.
         inner = np.flatnonzero(ef[:, 1] >= 0)
@@ -266,11 +193,11 @@ class RouteGraph:
         # A diagonal may duplicate a mesh edge (a valence-3 vertex) or another diagonal.
         edges = np.column_stack([np.minimum(P, Q), np.maximum(P, Q)])
         _, keep = np.unique(edges[:, 0] * len(uv) + edges[:, 1], return_index=True)
-        self.edges, self.plen, self.peps = edges[keep], plen[keep], peps[keep]
-        self.half_len = 0.5 * float(self.plen.sum(axis=1).max())
-        self.edge_tree = cKDTree(0.5 * (uv[self.edges[:, 0]] + uv[self.edges[:, 1]]))
-        self.vertex_tree = cKDTree(uv)
-        self.seconds = time.perf_counter() - t0
+        edges, plen, peps = edges[keep], plen[keep], peps[keep]
+        return {"edges": edges, "plen": plen, "peps": peps,
+                "half_len": 0.5 * float(plen.sum(axis=1).max()),
+                "edge_tree": cKDTree(0.5 * (uv[edges[:, 0]] + uv[edges[:, 1]])),
+                "vertex_tree": cKDTree(uv)}
 
     def segments(self, fm, p, q, limit, penalty):
         """Evaluate straight segments p -> q (k,2) on the map fm (this graph's): (on_sheet (k,)
@@ -325,49 +252,119 @@ def _point(x, name, fmap):
     return p
 
 
-def _clear(keep, p, q):
-    """(k,) bool: segments p-q keep every obstacle's radius (bounding-box prefilter)."""
-    ok = np.ones(len(p), dtype=bool)
-    lo, hi = np.minimum(p, q), np.maximum(p, q)
-    for o in keep:
-        c = np.flatnonzero(ok & np.all(hi >= o.lo, axis=1) & np.all(lo <= o.hi, axis=1))
-        if len(c):
-            ok[c] = o.distance(p[c], q[c]) >= o.r
-    return ok
-
-
-def _check_endpoint(p, name, keep):
-    """Obstacles to ignore for endpoint p (those containing it); RouteError when p lies in a
-    clearance zone outside the polygon."""
-    own = [o.index for o in keep if o.contains(p[None])[0]]
-    for o in keep:
-        dist = float(o.distance(p[None], p[None])[0])
-        if o.index not in own and dist < o.r:
+def _check_endpoint(p, name, kset):
+    """Obstacles (indices) to ignore for endpoint p (the regions containing it); RouteError
+    when p lies in another obstacle's clearance zone."""
+    own = [o.index for o in kset.keep if o.region and np.all(p >= o.poly.min(axis=0)) and
+           np.all(p <= o.poly.max(axis=0)) and o.contains(p[None])[0]]
+    gap, _ = kset.gaps(p[None], p[None], far=False)
+    for k in np.flatnonzero(gap < 0):
+        o = kset.keep[k]
+        if o.index not in own:
+            dist = float(gap[k]) + o.r
             raise RouteError(f"{name} ({p[0]:.4f}, {p[1]:.4f}) mm is {dist:.4g} mm from "
                              f"{o.label}, inside its clearance zone ({o.r:.4g} mm = width/2 + "
                              f"clearance): no route can leave it", where=p)
     return own
 
 
-def _links(fm, g, p, other, keep, limit, penalty, name):
-    """Links (vertex ids (c,), costs (c,)) from endpoint p to the graph, and the direct
-    p -> other cost (inf when not clear)."""
-    ids = np.asarray(g.vertex_tree.query_ball_point(p, LINK_EDGES * g.h), dtype=np.int64)
-    face, _ = fm.locate_2d(p[None])
-    ids = np.union1d(ids, fm.faces[face[0]])
-    ids = ids[np.linalg.norm(fm.uv[ids] - p, axis=1) > 1e-9]        # no zero-length link
-    ends = np.vstack([fm.uv[ids], other[None]])
-    P = np.repeat(p[None], len(ends), axis=0)
-    on, _, cost = g.segments(fm, P, ends, limit, penalty)
-    ok = on & _clear(keep, P, ends)
-    direct = float(cost[-1]) if ok[-1] else math.inf
-    ok = ok[:-1]
+def _links(fm, g, lat, box, free, p, other, kset, limit, penalty, name):
+    """Links (local node ids (c,), costs (c,)) from endpoint p to the unblocked lattice nodes
+    ``free`` (wx, wy) of window ``box`` by clear straight segments, and the direct
+    p -> other cost (inf when not clear). The radius starts at LINK_PITCHES pitches and
+    doubles while no link is clear, up to max(LINK_EDGES mesh edges, 16 pitches)."""
+    i0, i1, j0, j1 = box
+    wy, pt = j1 - j0, lat.pitch
+    on, _, cost = g.segments(fm, p[None], other[None], limit, penalty)
+    direct = float(cost[0]) if on[0] and kset.clear(p[None], other[None])[0] else math.inf
+    rad, top = LINK_PITCHES * pt, max(LINK_EDGES * g.h, 16.0 * pt)
+    c = (p - lat.lo) / pt
+    while True:
+        lo = np.maximum(np.floor(c - rad / pt), [i0, j0]).astype(int)
+        hi = np.minimum(np.ceil(c + rad / pt), [i1 - 1, j1 - 1]).astype(int)
+        gi, gj = np.meshgrid(np.arange(lo[0], hi[0] + 1), np.arange(lo[1], hi[1] + 1),
+                             indexing="ij")
+        gi, gj = gi.ravel(), gj.ravel()
+        X = lat.xy(gi, gj)
+        dist = np.linalg.norm(X - p, axis=1)
+        sel = np.flatnonzero((dist <= rad) & (dist > 1e-9) & free[gi - i0, gj - j0])
+        ok, cost = np.zeros(len(sel), dtype=bool), np.zeros(len(sel))
+        if len(sel):
+            P = np.repeat(p[None], len(sel), axis=0)
+            on, _, cost = g.segments(fm, P, X[sel], limit, penalty)
+            ok = on.copy()
+            ok[ok] = kset.clear(P[ok], X[sel][ok])
+        if ok.any() or rad >= top:
+            break
+        rad = min(2.0 * rad, top)
     if not ok.any() and not math.isfinite(direct):
-        raise RouteError(f"{name} ({p[0]:.4f}, {p[1]:.4f}) mm has no clear way out: every mesh "
-                         f"vertex within {LINK_EDGES * g.h:.3g} mm is cut off by obstacle "
-                         f"clearance zones or the sheet edge", where=p)
-    return ids[ok], cost[:-1][ok], direct
+        raise RouteError(f"{name} ({p[0]:.4f}, {p[1]:.4f}) mm has no clear way out: every "
+                         f"lattice node within {rad:.3g} mm is cut off by obstacle clearance "
+                         f"zones or the sheet edge", where=p)
+    sel = sel[ok]
+    return (gi[sel] - i0) * wy + (gj[sel] - j0), cost[ok], direct
 
+
+def _search(fm, g, lat, s, e, kset, limit, penalty):
+    """Least-cost lattice path s -> e: (points (N,2) from s to e, its graph cost)."""
+    pen = penalty(lat.eps.ravel(), limit).reshape(lat.eps.shape)
+    pmin = max(min(1.0, float(pen.min())), 1e-6)        # cost >= pmin x length
+    margins = (0.5 * lat.step[0], 0.5 * lat.step[2])    # axis-parallel, diagonal edges
+    face = lat.face.reshape(lat.shape)
+    C = WINDOW0 * float(np.linalg.norm(e - s)) + 16.0 * lat.pitch
+    while True:
+        box, whole = lat.window(s, e, C / pmin)
+        i0, i1, j0, j1 = box
+        wx, wy = i1 - i0, j1 - j0
+        usable = face[i0:i1, j0:j1] >= 0
+        if whole:
+            C = math.inf
+        else:
+            gi, gj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="ij")
+            X = lat.xy(gi.ravel(), gj.ravel())
+            reach = np.linalg.norm(X - s, axis=1) + np.linalg.norm(X - e, axis=1)
+            usable &= (reach <= C / pmin).reshape(wx, wy)
+        blocked = lat.masks(kset, box, margins)
+        a, b, w = lat.edges(box, usable, blocked, pen)
+        free = usable & ~blocked[0]
+        si, sc, direct = _links(fm, g, lat, box, free, s, e, kset, limit, penalty, "start")
+        ei, ec, _ = _links(fm, g, lat, box, free, e, s, kset, limit, penalty, "end")
+        n = wx * wy
+        rows = np.concatenate([a, np.full(len(si), n), ei, [n]])
+        cols = np.concatenate([b, si, np.full(len(ei), n + 1), [n + 1]])
+        wt = np.maximum(np.concatenate([w, sc, ec, [direct]]), 1e-12)
+        fin = np.isfinite(wt)
+        G = sp.csr_matrix((wt[fin], (rows[fin], cols[fin])), shape=(n + 2, n + 2))
+        dist, pred = dijkstra(G, directed=False, indices=n, return_predecessors=True, limit=C)
+        if np.isfinite(dist[n + 1]):
+            break
+        closed = whole
+        if not whole:
+            # Without the limit: a path in the window bounds the optimum (the next ellipse
+            # holds it); none, and start's part of the window touches no node cut off by the
+            # ellipse: walled in for good, whatever the window.
+            full = dijkstra(G, directed=False, indices=n)
+            if np.isfinite(full[n + 1]):
+                C = float(full[n + 1]) * (1.0 + 1e-9)
+                continue
+            cut = (face[i0:i1, j0:j1] >= 0) & ~usable
+            closed = not (binary_dilation(cut, np.ones((3, 3), bool)) &
+                          np.isfinite(full[:n]).reshape(wx, wy)).any()
+        if closed:
+            raise RouteError(f"the obstacles disconnect start ({s[0]:.4f}, {s[1]:.4f}) mm from "
+                             f"end ({e[0]:.4f}, {e[1]:.4f}) mm: no way between them keeps the "
+                             f"clearance ({len(kset)} obstacles considered)", where=s)
+        C *= 3.0
+    nodes = [int(pred[n + 1])]                    # walk back from the end to the start node
+    while nodes[-1] != n:
+        nodes.append(int(pred[nodes[-1]]))
+    k = np.asarray(nodes[-2::-1], dtype=np.int64)
+    pts = np.vstack([s, lat.xy(i0 + k // wy, j0 + k % wy), e])
+    # Merge straight runs (lattice steps in one direction): the same segments, fewer points.
+    d = np.diff(pts, axis=0)
+    turn = np.abs(_cross(d[:-1], d[1:])) > 1e-9 * lat.pitch ** 2
+    turn |= np.einsum("ij,ij->i", d[:-1], d[1:]) <= 0
+    return pts[np.r_[True, turn, True]], float(dist[n + 1])
 
 def _shortcuts(fm, g, pts, C, smax, keep, limit, penalty):
     """Indices into pts (N,2) of the greedy shortcut control points (0 ... N-1)."""
@@ -379,7 +376,7 @@ def _shortcuts(fm, g, pts, C, smax, keep, limit, penalty):
         budget = np.maximum.accumulate(smax[i:])[js - i - 1]
         ok = on & (sm <= np.maximum(budget, limit) + 1e-12)
         ok &= cost <= (C[js] - C[i]) * (1 + 1e-9) + 1e-12
-        ok[ok] = _clear(keep, P[ok], pts[js[ok]])
+        ok[ok] = keep.clear(P[ok], pts[js[ok]])
         return ok
 
     out, i = [0], 0
@@ -445,7 +442,7 @@ def _tighten(fm, g, ctrl, budget, keep, limit, penalty):
         ok[:, 0] = False
         idx = np.flatnonzero(ok.ravel())
         if len(idx):
-            clear = _clear(keep, A_[idx], B[idx]) & _clear(keep, B[idx], C_[idx])
+            clear = keep.clear(A_[idx], B[idx]) & keep.clear(B[idx], C_[idx])
             ok.ravel()[idx[~clear]] = False
         tot = np.where(ok, tot, np.inf)
         best = np.argmin(tot, axis=1)
@@ -473,7 +470,7 @@ def _violations(fmap, path, ctrl, levels, keep, width, window, threshold, deviat
     except CurveError as exc:
         add(exc.index if exc.index is not None else 0)
         return bad
-    ok = _clear(keep, path[:-1], path[1:])
+    ok = keep.clear(path[:-1], path[1:])
     add(np.flatnonzero(~ok))
     tr = evaluate_trace(fmap, curve, width, window=window)
     if tr.max_local_strain > threshold:
@@ -527,39 +524,25 @@ def route(fmap, start, end, width=0.5, clearance=0.5, obstacles=(), strain_limit
     s, e = _point(start, "start", fmap), _point(end, "end", fmap)
     if np.linalg.norm(e - s) <= 1e-9:
         raise RouteError(f"start and end coincide at ({s[0]:.4f}, {s[1]:.4f}) mm", where=s)
-    keep = _obstacles(obstacles, width, clearance)
-    ignored = sorted(set(_check_endpoint(s, "start", keep) + _check_endpoint(e, "end", keep)))
-    keep = [o for o in keep if o.index not in ignored]
-    built = fmap not in _GRAPHS
+    every = KeepoutSet(_obstacles(obstacles, width, clearance))
+    ignored = sorted(set(_check_endpoint(s, "start", every) + _check_endpoint(e, "end", every)))
+    keep = KeepoutSet([o for o in every.keep if o.index not in ignored])
+    pitch = lattice_pitch(fmap, width, clearance)
+    built = fmap not in _GRAPHS or not has_lattice(fmap, pitch)
+    tb = time.perf_counter()
     g = route_graph(fmap)
-    uv, n = fmap.uv, len(fmap.uv)
-    cost = (g.plen * penalty(g.peps, limit)).sum(axis=1)
-    live = np.ones(len(g.edges), dtype=bool)            # graph edges clear of every obstacle
-    for o in keep:
-        live[o.blocked(g.edge_tree, uv[g.edges[:, 0]], uv[g.edges[:, 1]], g.half_len,
-                       max(o.r, g.h))] = False
-    si, sc, direct = _links(fmap, g, s, e, keep, limit, penalty, "start")
-    ei, ec, _ = _links(fmap, g, e, s, keep, limit, penalty, "end")
-    rows = np.concatenate([g.edges[live, 0], np.full(len(si), n), ei, [n]])
-    cols = np.concatenate([g.edges[live, 1], si, np.full(len(ei), n + 1), [n + 1]])
-    w = np.maximum(np.concatenate([cost[live], sc, ec, [direct]]), 1e-12)
-    fin = np.isfinite(w)
-    G = sp.csr_matrix((w[fin], (rows[fin], cols[fin])), shape=(n + 2, n + 2))
-    dist, pred = dijkstra(G, directed=False, indices=n, return_predecessors=True)
-    if not np.isfinite(dist[n + 1]):
-        raise RouteError(f"the obstacles disconnect start ({s[0]:.4f}, {s[1]:.4f}) mm from end "
-                         f"({e[0]:.4f}, {e[1]:.4f}) mm: no way between them keeps the clearance "
-                         f"({len(keep)} obstacles considered)", where=s)
-    nodes = [int(pred[n + 1])]                    # walk back from the end to the start node
-    while nodes[-1] != n:
-        nodes.append(int(pred[nodes[-1]]))
-    pts = np.vstack([s, uv[np.asarray(nodes[-2::-1], dtype=np.int64)], e])
+    lat = lattice(fmap, pitch, g.A)
+    build = time.perf_counter() - tb if built else 0.0
+    pts, cost = _search(fmap, g, lat, s, e, keep, limit, penalty)
     _, smax, step_cost = g.segments(fmap, pts[:-1], pts[1:], limit, penalty)
     C = np.r_[0.0, np.cumsum(step_cost)]
     reachable = bool(smax.max() <= limit + 1e-12)
     idx = _shortcuts(fmap, g, pts, C, smax, keep, limit, penalty)
     budget = np.maximum(np.maximum.reduceat(smax, idx[:-1]), limit)
     ctrl = _tighten(fmap, g, pts[idx], budget, keep, limit, penalty)
+    if not reachable:       # a lattice edge may clip a failing triangle the tightened path misses
+        reachable = bool(g.segments(fmap, ctrl[:-1], ctrl[1:], limit, penalty)[1].max()
+                         <= limit + 1e-12)
     threshold = limit
     if not reachable:
         # The best route fails anyway: smoothing may not make it worse than its polyline.
@@ -567,7 +550,7 @@ def route(fmap, start, end, width=0.5, clearance=0.5, obstacles=(), strain_limit
                                               window=window).max_local_strain + FAIL_SLACK)
     ctrl, path, used = _smooth(fmap, ctrl, levels, keep, width, window, threshold, deviation)
     return _result(fmap, ctrl, path, used, s, e, keep, ignored, width, limit, window,
-                   reachable, float(dist[n + 1]), t0, g.seconds if built else 0.0)
+                   reachable, cost, t0, build)
 
 
 def _result(fmap, ctrl, path, levels, s, e, keep, ignored, width, limit, window, reachable,
@@ -577,20 +560,20 @@ def _result(fmap, ctrl, path, levels, s, e, keep, ignored, width, limit, window,
     reasons = []
     worst = np.asarray(tr.max_local_location2d)
     if tr.max_local_strain > limit:
-        why = ("no route under the limit exists on the map's graph: this is the least-cost one"
-               if not reachable else "the smoothed route could not be kept under it")
+        why = ("no route under the limit exists on the routing lattice: this is the least-cost "
+               "one" if not reachable else "the smoothed route could not be kept under it")
         reasons.append(f"max_local_strain: {100 * tr.max_local_strain:.3g} % over {window:g} mm "
                        f"at ({worst[0]:.3f}, {worst[1]:.3f}) mm exceeds the limit "
                        f"{100 * limit:.3g} % ({why})")
+    gaps, at = keep.gaps(path[:-1], path[1:])
     gap = math.inf
-    for o in keep:
-        d = o.distance(path[:-1], path[1:])
-        k = int(np.argmin(d))
-        gap = min(gap, float(d[k]) - 0.5 * width)
-        if d[k] < o.r - 1e-9:
-            at = 0.5 * (path[k] + path[k + 1])
-            reasons.append(f"clearance: {d[k] - 0.5 * width:.4g} mm to {o.label} near ({at[0]:.3f}"
-                           f", {at[1]:.3f}) mm is below {o.r - 0.5 * width:.4g} mm")
+    if len(keep):                               # least centre-line distance - width/2
+        gap = float(np.min(gaps + keep.r_of)) - 0.5 * width
+    for k in np.flatnonzero(gaps < -1e-9):
+        o, j = keep.keep[k], int(at[k])
+        p = 0.5 * (path[j] + path[j + 1])
+        reasons.append(f"clearance: {gaps[k] + o.r - 0.5 * width:.4g} mm to {o.label} near "
+                       f"({p[0]:.3f}, {p[1]:.3f}) mm is below {o.r - 0.5 * width:.4g} mm")
     return RouteResult(control_points=ctrl, path=path, levels=levels,
                        length2d_mm=float(tr.length2d), length3d_mm=float(tr.length3d),
                        straight_mm=float(np.linalg.norm(e - s)),

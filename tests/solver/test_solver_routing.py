@@ -111,7 +111,9 @@ def test_ridge_route_goes_around_and_keeps_clearance(ridge_map):
     assert r.length2d_mm > 1.02 * r.straight_mm                # it really detours
     assert abs(r.straight_mm - np.linalg.norm(b - a)) < 1e-12
     d = min(clearance_to(r.path, other), clearance_to(r.path, pad))
-    assert W / 2 + CLR - 1e-6 <= d < W / 2 + CLR + 0.5          # kept, and it was tight
+    # kept, and close: the least-cost way round passes within 1 mm of the pad's zone (the
+    # lattice router finds a way nearer the cone, 0.3 mm cheaper than hugging the pad)
+    assert W / 2 + CLR - 1e-6 <= d < W / 2 + CLR + 1.0
     assert abs(r.min_clearance_mm - (d - W / 2)) < 1e-6
     assert np.allclose(r.path[0], a) and np.allclose(r.path[-1], b)
     # the stated smoothing reproduces the path
@@ -125,10 +127,19 @@ def test_blocked_ridge_ends_give_the_best_failing_route(ridge_map):
     fm = ridge_map
     a, b = pins(fm)
     walls = [box(-1.0, 5.0, 1.0, 40.0), box(-1.0, -40.0, 1.0, -5.0)]
-    r = route(fm, a, b, width=W, clearance=CLR, obstacles=walls)
+    # At 35 % an oblique crossing of the ridge passes (the straight one has 48 %): the mesh
+    # graph of earlier versions missed it, the lattice finds it.
+    ok = route(fm, a, b, width=W, clearance=CLR, obstacles=walls)
+    assert ok.passes and ok.limit_reachable, ok.reasons
+    assert sampled_max_strain(fm, ok.path) <= LIMIT + 1e-6
+    cross = np.flatnonzero(np.diff(np.sign(ok.path[:, 0])) != 0)
+    assert len(cross) and np.all(np.abs(ok.path[cross, 1]) < 5.0)      # over the ridge
+    # At 30 % no crossing passes: the least-cost failing route is returned.
+    lim = 0.30
+    r = route(fm, a, b, width=W, clearance=CLR, obstacles=walls, strain_limit=lim)
     assert not r.passes
     assert not r.limit_reachable
-    assert r.max_local_strain > LIMIT
+    assert r.max_local_strain > lim
     assert abs(sampled_max_strain(fm, r.path) - r.max_local_strain) < 0.02
     assert len(r.reasons) == 1 and r.reasons[0].startswith("max_local_strain:")
     assert "no route under the limit exists" in r.reasons[0]
