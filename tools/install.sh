@@ -15,8 +15,12 @@ VENV="$REPO/.venv"
 FC_USER="${IMOLD_FREECAD_USER_DIR:-$HOME/.local/share/FreeCAD}"   # FreeCAD 0.20 getUserAppDataDir()
 FC_MOD="$FC_USER/Mod"
 FC_PKGS="$FC_USER/AdditionalPythonPackages"
+# python3-shapely / python3-ezdxf / python3-reportlab: the print layers and their DXF and PDF
+# exporters inside FreeCAD's own interpreter (compiled or numpy-bound, so from apt, not pip);
+# poppler-utils: pdftoppm / pdftotext, which the tests use to rasterise and read the PDF proof.
 APT_PKGS=(freecad-python3 python3-numpy python3-scipy python3-venv python3-pip xvfb python3-gmsh
-          imagemagick python3-ezdxf make xauth libsuitesparse-dev)
+          imagemagick python3-ezdxf python3-shapely python3-reportlab poppler-utils make xauth
+          libsuitesparse-dev)
 
 log() { printf 'install: %s\n' "$*"; }
 
@@ -40,6 +44,8 @@ else
 fi
 [ -x /usr/bin/python3 ] && /usr/bin/python3 -c "import sys; sys.path.append('/usr/lib/freecad-python3/lib'); import FreeCAD" \
     || { echo "install: FreeCAD does not import in /usr/bin/python3" >&2; exit 1; }
+/usr/bin/python3 -c "import shapely.geometry, shapely.ops, ezdxf, reportlab.pdfgen.canvas" \
+    || { echo "install: shapely, ezdxf or reportlab does not import in /usr/bin/python3" >&2; exit 1; }
 
 # 2. venv -------------------------------------------------------------------------------------
 # A usable venv is one made from /usr/bin/python3 that sees FreeCAD (system site packages).
@@ -56,10 +62,10 @@ fi
 STAMP="$VENV/.imold-requirements.sha256"
 REQ_SUM="$(sha256sum "$REPO/requirements.txt" | cut -d' ' -f1)"
 if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$REQ_SUM" ] \
-        || ! "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod" 2>/dev/null; then
+        || ! "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, shapely, ezdxf, reportlab, gerbonara" 2>/dev/null; then
     log "pip install -r requirements.txt (first time: several minutes, about 1.8 GB)"
     "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REPO/requirements.txt"
-    "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod"
+    "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, shapely, ezdxf, reportlab, gerbonara"
     echo "$REQ_SUM" > "$STAMP"
 else
     log "pip requirements: up to date"

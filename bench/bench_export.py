@@ -1,0 +1,111 @@
+"""Benchmark: the print layers and every 2D exporter for 500 traces and 100 components.
+
+Synthetic design on a 400 x 300 mm sheet (seeded): 500 traces of 3-6 random points (widths
+0.3-1.5 mm, 250 nets, so many cross and get dielectric patches), 100 four-pad components
+(400 pads, 400 conductive dots, 100 structural dots). Times: building the PrintLayers (shapely
+buffers, unions, crossing search) and writing DXF, Gerber (six files), SVG, PDF proof, placement
+and dispense CSV through one atomic StagedOutputs. Target for the whole export (STEP included,
+later): < 30 s; the demo's: < 5 s.
+
+Run: .venv/bin/python bench/bench_export.py [--traces 500] [--components 100] [--out DIR]
+     (also under FreeCAD's interpreter: /usr/bin/python3 bench/bench_export.py)
+"""
+
+import argparse
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from ImoldWorkbench.app import atomic_write, export_dxf, export_gerber, export_pdf  # noqa: E402
+from ImoldWorkbench.app import export_placement, export_svg  # noqa: E402
+from ImoldWorkbench.app.print_geometry import build_print_layers  # noqa: E402
+
+
+def synthetic_design(n_traces, n_components, seed=1, sheet=(400.0, 300.0)):
+    rng = np.random.default_rng(seed)
+    w, h = sheet
+    inner = (-0.5 * w + 15, -0.5 * h + 15, 0.5 * w - 15, 0.5 * h - 15)
+    traces = []
+    for i in range(n_traces):
+        k = int(rng.integers(3, 7))
+        start = rng.uniform(inner[:2], inner[2:])
+        steps = rng.normal(0.0, 12.0, (k - 1, 2))
+        pts = np.clip(np.vstack([start, start + np.cumsum(steps, axis=0)]), inner[:2], inner[2:])
+        traces.append({"name": "T%d" % (i + 1), "net": "N%d" % (i % 250),
+                       "points": pts, "width": float(rng.uniform(0.3, 1.5))})
+    pads, cdots, sdots, comps = [], [], [], []
+    for j in range(n_components):
+        cx, cy = rng.uniform(inner[:2], inner[2:])
+        ref = "U%d" % (j + 1)
+        comps.append({"ref": ref, "value": "LED", "package": "LED_1206", "x": cx, "y": cy,
+                      "rotation": float(rng.uniform(-180, 180))})
+        sdots.append({"ref": ref, "x": cx, "y": cy, "diameter": 2.0})
+        for p, (dx, dy) in enumerate([(-2, -1), (2, -1), (2, 1), (-2, 1)]):
+            x, y = cx + dx, cy + dy
+            pads.append({"name": "%s.%d" % (ref, p + 1), "net": "N%d" % ((j + p) % 250),
+                         "polygon": [(x - 0.5, y - 0.4), (x + 0.5, y - 0.4), (x + 0.5, y + 0.4),
+                                     (x - 0.5, y + 0.4)]})
+            cdots.append({"ref": ref, "pad": str(p + 1), "x": x, "y": y, "diameter": 0.5})
+    outline = [(-0.5 * w, -0.5 * h), (0.5 * w, -0.5 * h), (0.5 * w, 0.5 * h), (-0.5 * w, 0.5 * h)]
+    return {"traces": traces, "pads": pads, "conductive_dots": cdots, "structural_dots": sdots,
+            "outline": outline}, comps
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--traces", type=int, default=500)
+    ap.add_argument("--components", type=int, default=100)
+    ap.add_argument("--out", default=os.path.join(ROOT, "bench", "out", "export"))
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    design, comps = synthetic_design(a.traces, a.components)
+    times = {}
+    t0 = time.perf_counter()
+    layers = build_print_layers(**design)
+    times["print layers"] = time.perf_counter() - t0
+    t_all = time.perf_counter()
+    with atomic_write.StagedOutputs() as out:
+        steps = [("dxf", lambda: export_dxf.stage_dxf(out, layers, os.path.join(a.out, "b.dxf"))),
+                 ("gerber (6 files)", lambda: export_gerber.stage_gerbers(out, layers, a.out,
+                                                                          "b")),
+                 ("svg", lambda: export_svg.stage_svg(out, layers, os.path.join(a.out, "b.svg"))),
+                 ("pdf", lambda: export_pdf.stage_pdf(out, layers, os.path.join(a.out, "b.pdf"),
+                                                      part="bench")),
+                 ("placement + dispense csv", lambda: (
+                     export_placement.stage_placement(out, comps, os.path.join(a.out,
+                                                                               "b-pos.csv")),
+                     export_placement.stage_dispense(out, layers, os.path.join(a.out,
+                                                                               "b-dispense.csv"))))]
+        for name, step in steps:
+            t0 = time.perf_counter()
+            step()
+            times[name] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        out.commit()
+        times["commit (rename all)"] = time.perf_counter() - t0
+    times["all exporters"] = time.perf_counter() - t_all
+    import shapely
+    import ezdxf
+    print("bench_export: %d traces, %d components (%d pads); python %s, shapely %s, ezdxf %s"
+          % (a.traces, a.components, len(design["pads"]), platform.python_version(),
+             shapely.__version__, ezdxf.__version__))
+    s = layers.summary()
+    print("  layers: " + ", ".join("%s %d polygons" % (k, v["polygons"]) for k, v in s.items()))
+    print("  crossings %d, warnings %d" % (len(layers.crossings), len(layers.warnings)))
+    for name, t in times.items():
+        print("  %-26s %7.3f s" % (name, t))
+    total = times["print layers"] + times["all exporters"]
+    sizes = sum(os.path.getsize(os.path.join(a.out, f)) for f in os.listdir(a.out))
+    print("  total %.3f s (target < 30 s with STEP); %.1f MB written to %s"
+          % (total, sizes / 1e6, a.out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
