@@ -5,8 +5,9 @@ The panel mold: a 140 x 90 mm slab, 4 mm high, walls drafted 22 deg (the top is 
 corners R10, top edges R3, with a touch dome (an R40 sphere cap 3 mm high) on the left; formed
 in a 180 x 130 mm clamped sheet. The circuit (demo/ime_panel.net, a KiCad 8 netlist): two touch
 electrodes (T1 on the dome, T2 on the flat top) and a three-segment slider (S1), an LED next to
-each electrode (D1, D2), a thermistor (TH1), an FFC tail (J1, 10 contacts) on the flat skirt in
-front, and an LED D3 put on the right-hand wall on purpose, where it fails (tilted, stretched).
+each electrode (D1, D2), a thermistor (TH1), an FFC tail (J1, 13 contacts) on the flat skirt in
+front that brings every pin out, and an LED D3 put on the right-hand wall on purpose, where it
+fails (tilted).
 Steps: import the netlist (parts placed on passing spots, nets as ratsnest), move the parts to
 the designer's spots (3D points on the part, pulled back to the sheet), let Suggest placement
 move the LEDs and the thermistor to the nearest passing spot near where they were put, route
@@ -22,19 +23,25 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 NETLIST = os.path.join(HERE, "ime_panel.net")
 SHEET = (180.0, 130.0)
 MESH_SIZE = 2.0
-TRACE_WIDTH = 0.5
+TRACE_WIDTH = 0.4
+CLEARANCE = 0.25   # mm between nets: fine-line silver screens print 0.15 mm gaps
 TOP_Z = 4.0
 # reference: (point on the formed part the designer picks, rotation deg, then Suggest placement?)
 LAYOUT = {
+    # Every part brings both of its pins out to the FFC tail in front, in the order of the
+    # contacts from left to right (one printed layer: no trace crosses another). D1 is first
+    # put on the dome's flank (too tilted) and moved by Suggest placement, orientation kept.
     "T1": ((-25.0, 0.0, TOP_Z + 3.0), 0.0, False),
-    "T2": ((5.0, 12.0, TOP_Z), 0.0, False),
-    "S1": ((35.0, -12.0, TOP_Z), 0.0, False),
-    "D1": ((-25.0, 22.0, TOP_Z), 0.0, True),
-    "D2": ((5.0, 25.0, TOP_Z), 0.0, True),
-    "TH1": ((40.0, 15.0, TOP_Z), 0.0, True),
+    "D1": ((-25.0, 12.0, TOP_Z + 1.5), 0.0, True),
+    "T2": ((5.0, 10.0, TOP_Z), 0.0, False),
+    "D2": ((16.0, 12.0, TOP_Z), 0.0, True),
+    "S1": ((24.0, -9.0, TOP_Z), 0.0, False),
+    "TH1": ((50.0, -5.0, TOP_Z), 0.0, True),
     "J1": ((0.0, -55.0, 0.0), 0.0, False),
     "D3": ((66.0, 0.0, 2.0), 90.0, False),
 }
+FFC = "J1"   # the connector tail; its feeds are routed in escape_order, the parts sit in the
+#             order of their contacts
 WALL_PART = "D3"
 
 
@@ -60,6 +67,30 @@ def panel_shape():
     return shape.Solids[0]
 
 
+def escape_order(nets, tail):
+    """The nets in the order their feeds leave the tail's contacts: the ones heading left of
+    straight up from the left end inwards, the ones heading right from the right end inwards.
+    A feed then never passes over a contact that is still to be routed (contacts in a row can
+    only be left along their long axis)."""
+    import math
+    from ImoldWorkbench.objects import component
+    centres = component.pins(tail)
+    left, right = [], []
+    for net in nets:
+        mine = [p for p in net.Pins if p in centres]
+        other = [p for p in net.Pins if p not in centres]
+        if not mine or not other:
+            right.append((0, net))
+            continue
+        k = int(mine[0].split(".", 1)[1])
+        comp, _num = component.find_pin(net.Document, other[0])
+        (cx, cy), (px, py) = centres[mine[0]], component.pins(comp)[other[0]]
+        heading = math.degrees(math.atan2(py - cy, px - cx))
+        (left if heading > 90.0 else right).append((k, net))
+    return [n for _k, n in sorted(left, key=lambda t: t[0])] + \
+        [n for _k, n in sorted(right, key=lambda t: -t[0])]
+
+
 def build(doc, gui_command=None):
     """Build the panel design in doc; returns (setup, summary dict). ``gui_command`` (the GUI's
     FreeCADGui.doCommand) records the user-level calls as a macro would; None runs them here."""
@@ -76,7 +107,7 @@ def build(doc, gui_command=None):
     doc.recompute()
     if "Invalid" in setup.State or not setup.SolveStamp:
         raise RuntimeError("panel forming setup failed: %s" % setup.StatusMessage)
-    imported = imold.import_kicad_netlist(setup, NETLIST)
+    imported = imold.import_kicad_netlist(setup, NETLIST, clearance=CLEARANCE)
     doc.recompute()
     fmap = imold.get_forming_map(setup)
     comps = {c.Reference: c for c in component.components_of(setup)}
@@ -86,12 +117,14 @@ def build(doc, gui_command=None):
         u, v = fmap.to_2d(np.array([xyz], dtype=float))[0]
         c.X, c.Y, c.Rotation = float(u), float(v), rot
     doc.recompute()
-    for ref, (_xyz, _rot, suggest) in LAYOUT.items():
+    for ref, (_xyz, rot, suggest) in LAYOUT.items():
         if suggest:
+            comps[ref].AllowedRotations = [int(rot)]
             moves[ref] = imold.suggest_placement(comps[ref], radius=15.0)
     doc.recompute()
     routed = {}
-    for net in nets_of(setup):
+    nets = escape_order(nets_of(setup), comps[FFC])
+    for net in nets:
         routed[net.NetName] = [t.Label for t in imold.route_net(net, width=TRACE_WIDTH)]
     doc.recompute()
     report = imold.check(doc)

@@ -133,12 +133,15 @@ def run(out_dir):
                                       "viewTop", zoom_out=1.05)
     passing = float(sub[0].PassingFraction) if sub else float("nan")
 
+    moved = ", ".join("%s %.1f mm" % (ref, m["moved_mm"]) for ref, m in info["moves"].items()
+                      if m["moved_mm"] > 0) or "none"
+
     def paint_zones(p):
         _title(p, ["Where may an 0603 LED sit? Safe-zone map on the flat sheet",
                    "green: the part passes every placement rule with its centre there (yellow "
                    "at the limit), red: it fails; %.0f %% of the sheet passes" % (100 * passing),
-                   "the LEDs as placed (D1, D2 moved by Suggest placement next to their touch "
-                   "pads; D3 on the wall)"])
+                   "the parts as placed; moved by Suggest placement to the nearest passing spot: "
+                   "%s; %s on the wall on purpose" % (moved, ime_panel.WALL_PART)])
         _font(p, 12)
         part_labels(p, Projector(view), on_sheet)
     paint(pngs["panel_safe_zones"], paint_zones)

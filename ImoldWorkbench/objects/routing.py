@@ -5,7 +5,10 @@ Obstacles (sheet mm), for a route of net N (the net of its pins, if any): every 
 (clearance: the route's), every courtyard of a component other than the two pins' own (no
 trace under another part's body: clearance 0), and every segment of every trace of another
 net (clearance: the route's plus half that trace's width). Copper of N itself is no obstacle.
-The strain limit and window are the trace ink's StrainLimit and the Trace default Window. The
+In front of each elongated pad not reached by a trace yet, a 3 mm keep-out along its long axis
+(both ends) stays free with room for that pad's own trace beside it (the route's clearance and
+half width), so routing one net does not close another pin's only way out (pads in a row, like
+an FFC tail's contacts, can be left only along their long axis). The strain limit and window are the trace ink's StrainLimit and the Trace default Window. The
 Trace's control points are the route's (Pattern2D, Smoothing FourPoint at the route's levels),
 its StartPin / EndPin the two pins, and it is added to N's Traces. If no route keeps the strain
 within the limit, the best one is created anyway and a warning names its worst spot; the
@@ -31,7 +34,33 @@ DEFAULT_WIDTH_MM = 0.5
 DEFAULT_WINDOW_MM = next(p[4] for p in TRACE_PARAMETERS if p[1] == "Window")
 
 
-def _obstacles(setup, net_name, pins_here, comps_here, clearance):
+ESCAPE_MM = 3.0        # length of the keep-out kept free in front of an unrouted pad's ends
+
+
+def _escape_stubs(comp, routed_pins):
+    """{pin: [(a (2,), b (2,)), ...]}: for each elongated pad (long / short side >= 1.5) not yet
+    reached by a trace, the segments ESCAPE_MM long straight out of both ends of its long axis.
+    A route of another net may not run along them, so the pad can still be left that way
+    (pads in a row, like an FFC tail's, can only be left along their long axis)."""
+    import math
+    fp = component.footprint_of(comp)
+    centres = component.pins(comp)
+    out = {}
+    for pad in fp.pads:
+        name = "%s.%s" % (comp.Reference, pad.number)
+        w, h = (float(v) for v in pad.size)
+        if name in routed_pins or name not in centres or max(w, h) < 1.5 * min(w, h):
+            continue
+        ang = math.radians(float(pad.rotation) + float(comp.Rotation.Value)
+                           + (0.0 if w >= h else 90.0))
+        d = np.array([math.cos(ang), math.sin(ang)])
+        c = np.asarray(centres[name], dtype=float)
+        half = 0.5 * max(w, h)
+        out[name] = [(c + s * half * d, c + s * (half + ESCAPE_MM) * d) for s in (1.0, -1.0)]
+    return out
+
+
+def _obstacles(setup, net_name, pins_here, comps_here, clearance, width):
     from ImoldWorkbench.Solver.routing import Obstacle
     pin_net, trace_net = {}, {}
     for n in nets_of(setup):
@@ -39,16 +68,24 @@ def _obstacles(setup, net_name, pins_here, comps_here, clearance):
             pin_net[p] = n.NetName
         for t in n.Traces:
             trace_net[t.Name] = n.NetName
+    routed = set()
+    for t in setup.Document.Objects:
+        if is_trace(t) and t.Setup == setup:
+            routed.update(p for p in (t.StartPin, t.EndPin) if p)
     obs = []
     for comp in component.components_of(setup):
         if comp not in comps_here:
             obs.append(Obstacle(tuple(map(tuple, component.courtyard(comp))), 0.0,
                                 "courtyard of " + comp.Reference))
+        stubs = _escape_stubs(comp, routed)
         for pin in component.pins(comp):
             same = pin in pins_here or (net_name is not None and pin_net.get(pin) == net_name)
             if not same:
                 obs.append(Obstacle(tuple(map(tuple, component.pin_polygon(comp, pin))),
                                     clearance, "pad " + pin))
+                # room for that pad's own trace (as wide as this one) beside the keep-out
+                obs.extend(Obstacle((tuple(a), tuple(b)), clearance + 0.5 * width,
+                                    "way out of pad " + pin) for a, b in stubs.get(pin, ()))
     for t in setup.Document.Objects:
         if not is_trace(t) or t.Setup != setup:
             continue
@@ -101,7 +138,7 @@ def plan_route(setup, pin_a, pin_b, width=DEFAULT_WIDTH_MM, clearance=None, ink=
     start = component.pins(comp_a)[pin_a]
     end = component.pins(comp_b)[pin_b]
     obs = _obstacles(setup, net.NetName if net is not None else None, {pin_a, pin_b},
-                     {comp_a, comp_b}, clearance)
+                     {comp_a, comp_b}, clearance, width)
     res = solver_route(get_forming_map(setup), start, end, width=width, clearance=clearance,
                        obstacles=obs, strain_limit=limit, window=DEFAULT_WINDOW_MM,
                        levels=levels)

@@ -9,8 +9,8 @@ import pytest
 from gui_probe import run_probe
 
 PARTS = ["D1", "D2", "D3", "J1", "S1", "T1", "T2", "TH1"]
-NETS = ["/LED1", "/LED2", "/LED3", "/NTC", "/SLIDER1", "/SLIDER2", "/SLIDER3", "/TOUCH1",
-        "/TOUCH2", "GND"]
+NETS = sorted(["/TOUCH1", "/LED1_K", "/LED1_A", "/TOUCH2", "/LED2_K", "/LED2_A", "/SLIDER1",
+               "/SLIDER2", "/SLIDER3", "/NTC_1", "/NTC_2", "/LED3_K", "/LED3_A"])
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def test_import_creates_the_netlist_in_one_undo_step(gui):
     assert imp["components"] == PARTS and imp["nets"] == NETS and imp["open"] == NETS
     assert imp["dialogs"] == [] and imp["undo_added"] == 1
     assert imp["undo_name"] == "Import KiCad netlist"
-    assert "8 components created" in imp["status_bar"] and "10 nets" in imp["status_bar"]
+    assert "8 components created" in imp["status_bar"] and "13 nets" in imp["status_bar"]
 
 
 def test_suggest_placement_moves_failing_parts_onto_passing_spots(gui):

@@ -3,7 +3,7 @@
 The netlist workflow as a user does it on the demo's IME panel: a forming setup on the panel
 mold, "Import KiCad netlist..." (the file dialogs answered with demo/ime_panel.net and Cancel =
 the iMold library), "Suggest placement" for one selected LED and for two at once, "Route nets"
-with nothing selected (every net), Undo of the routing, Redo. Records what it sees in JSON; the
+with every net selected (in the demo's escape order), Undo of the routing, Redo. Records what it sees in JSON; the
 test asserts. Screenshots in $IMOLD_GUI_OUT.
 """
 
@@ -100,8 +100,10 @@ def body(r):
     r["suggest_two"] = {"status": {ref: comps[ref].Status for ref in ("D2", "TH1")},
                         "status_bar": status_bar(), "dialogs": dialogs()}
 
-    # --- Route nets (nothing selected: all)
+    # --- Route nets, in the order the feeds leave the FFC tail (all nets selected)
     FreeCADGui.Selection.clearSelection()
+    for n in ime_panel.escape_order(kinds(doc, "Net"), comps[ime_panel.FFC]):
+        FreeCADGui.Selection.addSelection(n)
     undo2 = len(doc.UndoNames)
     names2 = sorted(o.Name for o in doc.Objects)
     FreeCADGui.runCommand("Imold_RouteNets")
