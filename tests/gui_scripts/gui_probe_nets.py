@@ -8,6 +8,7 @@ test asserts. Screenshots in $IMOLD_GUI_OUT.
 """
 
 import os
+import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -129,8 +130,12 @@ def body(r):
     pump(0.5)
     r["routed_top_png"] = os.path.join(OUT, "gui_nets_routed_top.png")
     gdoc.ActiveView.saveImage(r["routed_top_png"], 1200, 900, "White")
+    gdoc.ActiveView.viewIsometric()
+    gdoc.ActiveView.fitAll()
+    pump(0.5)
     r["window_png"] = os.path.join(OUT, "gui_nets_window.png")
-    mw.grab().save(r["window_png"])
+    # the GL view is blank in a widget grab under Xvfb: the X root window shows it
+    subprocess.run(["import", "-window", "root", r["window_png"]], timeout=60, check=False)
 
     # --- Undo the routing: the traces are gone, the nets open again; Redo brings them back
     doc.undo()
