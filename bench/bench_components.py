@@ -9,9 +9,13 @@ The design (generated here as a KiCad 8 netlist, lengths mm): on the demo panel 
 (demo/ime_panel.py: 140 x 90 x 4 mm slab with a touch dome, 180 x 130 clamped sheet, mesh 2 mm,
 about 15k triangles), an FFC tail J1 with 30 contacts, 10 LED chains (J1 -> R_k -> D_k -> J1,
 0402 resistor, 0603 LED) and 9 round touch electrodes (J1 -> T_k): 30 parts, 39 two-pin nets.
-Timed: the netlist import (footprints resolved, every part placed on a passing spot clear of
-the others, most connected first), then route_net of every net in turn (each route avoids the
-copper routed before), then the document recompute (traces, components, nets: the results).
+The FFC tail is put at the front edge of the skirt first (where a connector tail leaves a real
+part); the import keeps it there. Timed: the netlist import (footprints resolved, every other
+part placed on a passing spot clear of
+the others and of the connector's escape zones, most connected first), then route_net of every
+net in turn in the escape order of the demo (ime_panel.escape_order: links between parts first,
+then the connector's feeds from its ends inwards; each route avoids the copper routed before),
+then the document recompute (traces, components, nets: the results).
 The forming map is solved once before the clock starts. --write appends the printout to
 bench/RESULTS_placement.md.
 """
@@ -72,6 +76,14 @@ def run():
                                      sheet_height=ime_panel.SHEET[1],
                                      mesh_size=ime_panel.MESH_SIZE)
     doc.recompute()
+    # the connector tail leaves the part at its front edge, where the designer puts it first;
+    # the import keeps it there and places the other 29 parts
+    fmap = imold.get_forming_map(setup)
+    import numpy as np
+    u, v = fmap.to_2d(np.array([[0.0, -55.0, 0.0]]))[0]
+    imold.make_component(setup, "FFC_P1.00mm_N30", position=(float(u), float(v)),
+                         reference="J1", value="FFC 30p")
+    doc.recompute()
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "bench.net")
         with open(path, "w") as f:
@@ -80,7 +92,9 @@ def run():
         imported = imold.import_kicad_netlist(setup, path)
         t1 = time.perf_counter()
     route_times, failed = [], []
-    for net in nets_of(setup):
+    from ImoldWorkbench.objects import component
+    tail = next(c for c in component.components_of(setup) if c.Reference == "J1")
+    for net in ime_panel.escape_order(nets_of(setup), tail):
         t = time.perf_counter()
         try:
             imold.route_net(net, width=0.3, clearance=0.3)
@@ -91,7 +105,8 @@ def run():
     doc.recompute()
     t3 = time.perf_counter()
     rep = imold.check(doc)
-    out = {"triangles": int(setup.Triangles), "components": len(imported["components"]),
+    out = {"triangles": int(setup.Triangles),
+           "components": len(imported["components"]) + len(imported["updated"]),
            "unplaced": len(imported["unplaced"]), "nets": len(imported["nets"]),
            "import_place_s": t1 - t0, "route_s": t2 - t1, "recompute_s": t3 - t2,
            "total_s": t3 - t0, "route_max_s": max(route_times),

@@ -68,26 +68,27 @@ def panel_shape():
 
 
 def escape_order(nets, tail):
-    """The nets in the order their feeds leave the tail's contacts: the ones heading left of
-    straight up from the left end inwards, the ones heading right from the right end inwards.
+    """The nets in the order their feeds leave the tail's contacts (nets not on the tail first):
+    the ones heading left of straight up from the left end inwards, the ones heading right from
+    the right end inwards.
     A feed then never passes over a contact that is still to be routed (contacts in a row can
     only be left along their long axis)."""
     import math
     from ImoldWorkbench.objects import component
     centres = component.pins(tail)
-    left, right = [], []
+    local, left, right = [], [], []
     for net in nets:
         mine = [p for p in net.Pins if p in centres]
         other = [p for p in net.Pins if p not in centres]
         if not mine or not other:
-            right.append((0, net))
+            local.append(net)        # short links between parts: laid first, out of the way
             continue
         k = int(mine[0].split(".", 1)[1])
         comp, _num = component.find_pin(net.Document, other[0])
         (cx, cy), (px, py) = centres[mine[0]], component.pins(comp)[other[0]]
         heading = math.degrees(math.atan2(py - cy, px - cx))
         (left if heading > 90.0 else right).append((k, net))
-    return [n for _k, n in sorted(left, key=lambda t: t[0])] + \
+    return local + [n for _k, n in sorted(left, key=lambda t: t[0])] + \
         [n for _k, n in sorted(right, key=lambda t: -t[0])]
 
 

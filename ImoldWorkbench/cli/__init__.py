@@ -4,6 +4,9 @@
         [--boundary clamped|free] [--margin MM | --sheet WxH] [--json summary.json]
     python -m ImoldWorkbench check design.FCStd [--json report.json]
     python -m ImoldWorkbench calibrate | calibration-kit ...
+    python -m ImoldWorkbench export design.FCStd --out FOLDER [--formats dxf,gbr,...]
+        [--json manifest.json] [--refuse-failing]
+    python -m ImoldWorkbench info design.FCStd [--json out.json]
 
 Exit codes (cli.common): 0 success; 1 the design fails its checks; 2 bad input (one line on
 stderr: missing/corrupt/damaged file, no solid, undercut, alpha outside [0, 1], ...); 3 an output
@@ -33,7 +36,8 @@ from ImoldWorkbench.cli.common import (EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTER
                                        EXIT_WRITE_FAILED, InputError, one_line)
 
 SUBCOMMAND_MODULES = ["ImoldWorkbench.cli.map_command", "ImoldWorkbench.cli.check_command",
-                      "ImoldWorkbench.cli.calibrate_command"]
+                      "ImoldWorkbench.cli.calibrate_command", "ImoldWorkbench.cli.export_command",
+                      "ImoldWorkbench.cli.info_command"]
 
 
 PROG = "python -m ImoldWorkbench"

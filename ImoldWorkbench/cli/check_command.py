@@ -37,8 +37,9 @@ import os
 import sys
 
 from ImoldWorkbench.app.atomic_write import write_json
-from ImoldWorkbench.cli.common import (EXIT_BAD_INPUT, EXIT_DESIGN_FAILS, EXIT_OK, InputError,
-                                       check_freecad_path, check_outputs, quiet_freecad_errors)
+from ImoldWorkbench.cli.common import (EXIT_BAD_INPUT, EXIT_DESIGN_FAILS, EXIT_OK,
+                                       check_design_path, check_outputs, open_checked,
+                                       quiet_freecad_errors)
 
 
 
@@ -87,27 +88,10 @@ def _format_net(row):
 
 def run(args):
     path = args.design
-    if os.path.isdir(path):
-        raise InputError("design %s is a directory, not an .FCStd file" % path)
-    if not os.path.isfile(path):
-        raise InputError("design file not found: %s" % path)
-    if not path.lower().endswith(".fcstd"):
-        raise InputError("design must be a .FCStd file, got %s" % path)
+    check_design_path(path)
     check_outputs([("--json", args.json)], [path], stdout_ok=("--json",))
-    check_freecad_path("design", path)
-    from ImoldWorkbench.app.fcstd_reader import DamagedFileError, open_design
-    from ImoldWorkbench.app.freecad_env import ensure_freecad
-    FreeCAD = ensure_freecad()
-    unavailable = []
-    try:
-        with quiet_freecad_errors(FreeCAD):   # no FreeCAD echo: InputError says it in one line
-            doc = open_design(path, unavailable)
-    except DamagedFileError as exc:
-        raise InputError(str(exc))
-    if unavailable:
-        print("imold check: warning: this interpreter cannot load %s; they are left out (the "
-              "traces do not need them; freecadcmd loads every workbench)"
-              % ", ".join(unavailable), file=sys.stderr)
+    FreeCAD, doc = open_checked(path, "imold check", " (the traces do not need them; freecadcmd "
+                                "loads every workbench)")
     try:
         from ImoldWorkbench.objects.design_check import check
         with quiet_freecad_errors(FreeCAD):   # a trace in ERROR lists its reason itself

@@ -233,3 +233,35 @@ class quiet_freecad_errors:
         if self.saved is not None:
             self.console.SetStatus("Console", "Err", bool(self.saved))
         return False
+
+
+def check_design_path(path):
+    """InputError unless path is an existing .FCStd file (not a folder)."""
+    if os.path.isdir(path):
+        raise InputError("design %s is a directory, not an .FCStd file" % path)
+    if not os.path.isfile(path):
+        raise InputError("design file not found: %s" % path)
+    if not path.lower().endswith(".fcstd"):
+        raise InputError("design must be a .FCStd file, got %s" % path)
+
+
+def open_checked(path, prog, note=""):
+    """(FreeCAD, doc): the design opened for reading after the path checks (InputError on bad
+    input, a damaged file included); objects this interpreter cannot load are left out with a
+    warning on stderr (``note`` appended to it)."""
+    import sys
+    check_design_path(path)
+    check_freecad_path("design", path)
+    from ImoldWorkbench.app.fcstd_reader import DamagedFileError, open_design
+    from ImoldWorkbench.app.freecad_env import ensure_freecad
+    FreeCAD = ensure_freecad()
+    unavailable = []
+    try:
+        with quiet_freecad_errors(FreeCAD):   # no FreeCAD echo: InputError says it in one line
+            doc = open_design(path, unavailable)
+    except DamagedFileError as exc:
+        raise InputError(str(exc))
+    if unavailable:
+        print("%s: warning: this interpreter cannot load %s; they are left out%s"
+              % (prog, ", ".join(unavailable), note), file=sys.stderr)
+    return FreeCAD, doc

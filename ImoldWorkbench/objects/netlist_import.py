@@ -13,7 +13,8 @@ keeps its position and gets the netlist's value and footprint; new ones are plac
 created or get the netlist's pins. Parts of the document missing from the netlist are left alone
 and listed. New parts go, most connected first, to the nearest passing spot
 (Solver.safe_zones.suggest_placement, rotations 0/90/180/270, clear of every placed courtyard)
-to the mean of their already placed neighbours' pins (the sheet centre for the first); a part
+to the mean of their already placed neighbours' pins (the sheet centre for the first), also
+clear of the zones in front of elongated pads (connector tails) that routing keeps free; a part
 with no passing spot is put at its wanted spot anyway (its check then says why it fails) and
 listed as ``unplaced``. All in one transaction: a failure leaves the document as it was.
 """
@@ -101,6 +102,19 @@ def _placement_order(netlist, refs):
     return order
 
 
+def _escape_zones(fp, x, y, rotation):
+    """Rectangles (4,2) sheet mm in front of the ends of fp's elongated pads (the routing
+    keep-outs, objects/routing.escape_segments, as wide as the pad plus 1 mm): no other part is
+    placed there, so those pads can still be routed."""
+    from ImoldWorkbench.objects.routing import escape_segments
+    out = []
+    for _n, a, b, w in escape_segments(fp, x, y, rotation):
+        d = (b - a) / max(float(np.hypot(*(b - a))), 1e-12)
+        n = np.array([-d[1], d[0]]) * (0.5 * w + 0.5)
+        out.append(np.array([a - n, b - n, b + n, a + n]))
+    return out
+
+
 def _place_new(fmap, netlist, fps, new_refs, fixed):
     """{ref: (x, y, rotation, placed?)} for the new parts; ``fixed`` {ref: (x, y, rotation,
     footprint)} are the parts already in the document."""
@@ -114,6 +128,9 @@ def _place_new(fmap, netlist, fps, new_refs, fixed):
     for n in netlist.nets:
         for r, p in n.nodes:
             pins_of.setdefault(r, []).extend((q, pq) for q, pq in n.nodes if q != r)
+    for ref in list(placed):
+        x, y, r, fp = placed[ref]
+        occupied.extend(_escape_zones(fp, x, y, r))
     for ref in _placement_order(netlist, new_refs):
         fp = fps[ref]
         near = []
@@ -135,6 +152,7 @@ def _place_new(fmap, netlist, fps, new_refs, fixed):
             x, y, rot, ok = float(want[0]), float(want[1]), 0.0, False
         placed[ref] = (x, y, rot, fp)
         occupied.append(np.asarray(fp.courtyard, dtype=float) @ rotation_matrix(rot).T + (x, y))
+        occupied.extend(_escape_zones(fp, x, y, rot))
         out[ref] = (x, y, rot, ok)
     return out
 

@@ -8,7 +8,8 @@ net (clearance: the route's plus half that trace's width). Copper of N itself is
 In front of each elongated pad not reached by a trace yet, a 3 mm keep-out along its long axis
 (both ends) stays free with room for that pad's own trace beside it (the route's clearance and
 half width), so routing one net does not close another pin's only way out (pads in a row, like
-an FFC tail's contacts, can be left only along their long axis). The strain limit and window are the trace ink's StrainLimit and the Trace default Window. The
+an FFC tail's contacts, can be left only along their long axis); a keep-out next to the route's
+own ends is left out (a part placed there closes that way already). The strain limit and window are the trace ink's StrainLimit and the Trace default Window. The
 Trace's control points are the route's (Pattern2D, Smoothing FourPoint at the route's levels),
 its StartPin / EndPin the two pins, and it is added to N's Traces. If no route keeps the strain
 within the limit, the best one is created anyway and a warning names its worst spot; the
@@ -37,30 +38,50 @@ DEFAULT_WINDOW_MM = next(p[4] for p in TRACE_PARAMETERS if p[1] == "Window")
 ESCAPE_MM = 3.0        # length of the keep-out kept free in front of an unrouted pad's ends
 
 
-def _escape_stubs(comp, routed_pins):
-    """{pin: [(a (2,), b (2,)), ...]}: for each elongated pad (long / short side >= 1.5) not yet
-    reached by a trace, the segments ESCAPE_MM long straight out of both ends of its long axis.
-    A route of another net may not run along them, so the pad can still be left that way
-    (pads in a row, like an FFC tail's, can only be left along their long axis)."""
+def escape_segments(fp, x, y, rotation, length=ESCAPE_MM):
+    """[(pad number, a (2,), b (2,), pad width)]: for each elongated pad (long / short side
+    >= 1.5) of footprint ``fp`` placed at (x, y, rotation deg), the segments ``length`` mm
+    straight out of both ends of its long axis (sheet mm): the only ways out of pads in a row,
+    like an FFC tail's contacts."""
     import math
-    fp = component.footprint_of(comp)
-    centres = component.pins(comp)
-    out = {}
+    from ImoldWorkbench.Solver.footprint import rotation_matrix
+    R = rotation_matrix(rotation)
+    out = []
     for pad in fp.pads:
-        name = "%s.%s" % (comp.Reference, pad.number)
         w, h = (float(v) for v in pad.size)
-        if name in routed_pins or name not in centres or max(w, h) < 1.5 * min(w, h):
+        if not pad.number or max(w, h) < 1.5 * min(w, h):
             continue
-        ang = math.radians(float(pad.rotation) + float(comp.Rotation.Value)
-                           + (0.0 if w >= h else 90.0))
+        ang = math.radians(float(pad.rotation) + float(rotation) + (0.0 if w >= h else 90.0))
         d = np.array([math.cos(ang), math.sin(ang)])
-        c = np.asarray(centres[name], dtype=float)
+        c = np.asarray(pad.position, dtype=float) @ R.T + (x, y)
         half = 0.5 * max(w, h)
-        out[name] = [(c + s * half * d, c + s * (half + ESCAPE_MM) * d) for s in (1.0, -1.0)]
+        out += [(pad.number, c + s * half * d, c + s * (half + length) * d, min(w, h))
+                for s in (1.0, -1.0)]
     return out
 
 
-def _obstacles(setup, net_name, pins_here, comps_here, clearance, width):
+def _escape_stubs(comp, routed_pins, ends, keep):
+    """{pin: [(a, b), ...]}: the escape segments of comp's pads not yet reached by a trace; a
+    segment within ``keep`` mm of one of the route's ``ends`` (2,) is left out (a part placed
+    there already closes that way, and the route must reach its own pin)."""
+    from ImoldWorkbench.Solver.nets import point_segment_distance
+    out = {}
+    segs = escape_segments(component.footprint_of(comp), comp.X.Value, comp.Y.Value,
+                           comp.Rotation.Value)
+    for number, a, b, _w in segs:
+        name = "%s.%s" % (comp.Reference, number)
+        if name in routed_pins:
+            continue
+        if ends is not None:
+            P = np.asarray(ends, dtype=float)
+            dist, _t = point_segment_distance(P, np.tile(a, (len(P), 1)), np.tile(b, (len(P), 1)))
+            if np.any(dist < keep):
+                continue
+        out.setdefault(name, []).append((a, b))
+    return out
+
+
+def _obstacles(setup, net_name, pins_here, comps_here, clearance, width, ends=None):
     from ImoldWorkbench.Solver.routing import Obstacle
     pin_net, trace_net = {}, {}
     for n in nets_of(setup):
@@ -77,7 +98,7 @@ def _obstacles(setup, net_name, pins_here, comps_here, clearance, width):
         if comp not in comps_here:
             obs.append(Obstacle(tuple(map(tuple, component.courtyard(comp))), 0.0,
                                 "courtyard of " + comp.Reference))
-        stubs = _escape_stubs(comp, routed)
+        stubs = _escape_stubs(comp, routed, ends, 2.0 * (clearance + 0.5 * width))
         for pin in component.pins(comp):
             same = pin in pins_here or (net_name is not None and pin_net.get(pin) == net_name)
             if not same:
@@ -138,7 +159,7 @@ def plan_route(setup, pin_a, pin_b, width=DEFAULT_WIDTH_MM, clearance=None, ink=
     start = component.pins(comp_a)[pin_a]
     end = component.pins(comp_b)[pin_b]
     obs = _obstacles(setup, net.NetName if net is not None else None, {pin_a, pin_b},
-                     {comp_a, comp_b}, clearance, width)
+                     {comp_a, comp_b}, clearance, width, ends=[start, end])
     res = solver_route(get_forming_map(setup), start, end, width=width, clearance=clearance,
                        obstacles=obs, strain_limit=limit, window=DEFAULT_WINDOW_MM,
                        levels=levels)

@@ -92,6 +92,12 @@ def _prepare_safe_zone_overlay(obj, show):
         _show([obj, getattr(obj, "Legend", None)] + list(getattr(obj, "LegendLabels", [])))
 
 
+def _prepare_print_layer(obj, show):
+    from ImoldWorkbench.viewproviders.view_print_layer import apply_styles, ensure_view
+    ensure_view(obj)
+    _again_after_restore(obj, apply_styles)
+
+
 _PENDING = []   # deferred calls, kept referenced until they ran (Qt drops unreferenced ones)
 
 
@@ -118,7 +124,8 @@ def _again_after_restore(obj, fn):
 _PREPARE = {object_types.FORMING_SETUP: _prepare_setup, object_types.TRACE: _prepare_trace,
             object_types.RESIDUAL_MAP: _prepare_residual_map, object_types.NET: _prepare_net,
             object_types.SAFE_ZONE_OVERLAY: _prepare_safe_zone_overlay,
-            object_types.COMPONENT: _prepare_component}
+            object_types.COMPONENT: _prepare_component,
+            object_types.PRINT_LAYER: _prepare_print_layer}
 
 
 def prepare_object(obj):
