@@ -11,7 +11,10 @@ panel_sheet.png, panel_safe_zones.png, report.json, panel_report.json, freecad.l
    crash, other statuses or numbers than the GUI computed) is a demo failure;
 3. runs the same check on ime_panel.FCStd (the IME touch panel: parts, nets, routed traces):
    exit 1 with exactly the LED put on the wall failing, every other part, net and trace
-   passing, and the nets' statuses and resistances as the GUI computed.
+   passing, and the nets' statuses and resistances as the GUI computed;
+4. exports its manufacturing files (`python -m ImoldWorkbench export`) into demo/out/print/:
+   DXF, Gerber X2 per layer, SVG, PDF proof sheet, placement and dispense CSV, STEP of the
+   formed circuit, with print_manifest.json (sha256 of each) and print_proof.png.
 Exit code 0 on success, 1 on failure (reason printed). Options: --mesh-size MM, --timeout S.
 """
 
@@ -29,8 +32,8 @@ OUT = os.path.join(REPO, "demo", "out")
 PRODUCTS = ("demo.FCStd", "summary.json", "traces_3d.png", "traces_closeup.png",
             "formed_stretch.png", "substrate_stretch.png", "overview.png", "report.json",
             "ime_panel.FCStd", "panel_3d.png", "panel_sheet.png", "panel_safe_zones.png",
-            "panel_report.json")
-CHECKED_LATER = ("report.json", "panel_report.json")
+            "panel_report.json", "print_manifest.json", "print_proof.png")
+CHECKED_LATER = ("report.json", "panel_report.json", "print_manifest.json", "print_proof.png")
 CHECK_EXPECTED_EXIT = 1   # one trace fails by design: `check` must say so with exit code 1
 
 
@@ -122,6 +125,55 @@ def run_check_cli(fcstd, report_path, summary):
             if abs(g[key] - t[key]) > 1e-9 * max(1.0, abs(t[key])):
                 problems.append("trace %s %s %r (check) != %r (GUI)" % (name, key, g[key], t[key]))
     return proc.returncode, problems
+
+
+PRINT_DIR = os.path.join(OUT, "print")
+PRINT_SUFFIXES = (".dxf", "-conductor.gbr", "-conductive_adhesive.gbr",
+                  "-structural_adhesive.gbr", "-outline.gbr", "-fiducials.gbr", ".svg",
+                  "-proof.pdf", "-placement.csv", "-dispense.csv", "-formed.step")
+
+
+def run_export_cli(fcstd, folder, manifest):
+    """`export` of the IME panel: the files a print shop and a die bonder take, flagged as
+    failing (the wall LED), every one listed in the manifest with its sha256; the proof sheet
+    rasterised to print_proof.png. List of problems."""
+    import hashlib
+    import shutil
+    if os.path.isdir(folder):
+        shutil.rmtree(folder)       # stale files must not pass for new ones
+    cmd = [sys.executable, "-m", "ImoldWorkbench", "export", fcstd, "--out", folder, "--json",
+           manifest]
+    print("demo: " + " ".join(os.path.relpath(c, REPO) if os.path.isabs(c) else c for c in cmd),
+          flush=True)
+    proc = subprocess.run(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          timeout=600)
+    text = proc.stdout.decode("utf-8", "replace")
+    print("\n".join("  | " + line for line in text.rstrip().splitlines()[-3:]))
+    if proc.returncode != 1:
+        return ["export exited with %d, expected 1 (written, flagged: the wall part fails): %s"
+                % (proc.returncode, text[-1500:])]
+    with open(manifest) as fh:
+        listed = json.load(fh)
+    files = listed.get("files") or []
+    names = sorted(os.path.basename(f["path"]) for f in files)
+    problems = []
+    for suffix in PRINT_SUFFIXES:
+        if not any(n.endswith(suffix) for n in names):
+            problems.append("no *%s in %s" % (suffix, folder))
+    for f in files:
+        with open(f["path"], "rb") as fh:
+            if hashlib.sha256(fh.read()).hexdigest() != f["sha256"]:
+                problems.append("sha256 of %s differs from the manifest" % f["path"])
+    pdf = [f["path"] for f in files if f["path"].endswith("-proof.pdf")]
+    if pdf and shutil.which("pdftoppm"):
+        png = os.path.join(OUT, "print_proof")
+        subprocess.run(["pdftoppm", "-r", "60", "-png", "-singlefile", pdf[0], png], check=False,
+                       timeout=120)
+        if not os.path.isfile(png + ".png"):
+            problems.append("the proof sheet did not rasterise")
+    if not problems:
+        print("demo: print files in %s: %s" % (os.path.relpath(folder, REPO), ", ".join(names)))
+    return problems
 
 
 def run_panel_check(fcstd, report_path, panel):
@@ -240,6 +292,11 @@ def main(argv=None):
         return 1
     print("demo: headless check of ime_panel.FCStd exited with 1 as expected (%s on the wall "
           "fails by design; every other part, net and trace passes)" % panel["wall_part"])
+    problems = run_export_cli(os.path.join(OUT, "ime_panel.FCStd"), PRINT_DIR,
+                              os.path.join(OUT, "print_manifest.json"))
+    if problems:
+        print("demo: FAILED print export: " + "; ".join(problems))
+        return 1
     for name in PRODUCTS:
         print("demo: wrote %s" % os.path.join(OUT, name))
     return 0

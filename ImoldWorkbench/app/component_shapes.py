@@ -135,6 +135,12 @@ def has_body(fp):
     return not (fp.body_height == 0 or family == "FFC")
 
 
+def default_conductive_dot_fraction(fp):
+    """0.5 of each pad's area for a mounted part; 0 (no dot) for printed electrodes and FFC
+    tails, whose pads are the printed silver itself with nothing glued onto them."""
+    return 0.5 if has_body(fp) else 0.0
+
+
 def default_structural_dots(fp):
     return 1 if has_body(fp) else 0
 
@@ -152,7 +158,9 @@ def default_body_height(fp):
 
 def conductive_dots(fp, placed, fraction):
     """(n_pads, 3) rows (x, y, diameter) mm: one dot per pad at its centre, area fraction x the
-    pad's area."""
+    pad's area; none for fraction 0 (nothing glued on the pads)."""
+    if fraction <= 0:
+        return np.zeros((0, 3))
     rows = [(p.center[0], p.center[1], math.sqrt(4.0 * fraction * pad_area(src) / math.pi))
             for p, src in zip(placed.pads, fp.pads)]
     return np.array(rows, dtype=float).reshape(-1, 3)

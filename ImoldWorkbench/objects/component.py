@@ -71,7 +71,8 @@ PARAMETERS = [
     ("App::PropertyLength", "BodyHeight", "Mounting", "Body height above the sheet (default: "
      "the footprint's; 0 = nothing stands up)", 0.0),
     ("App::PropertyFloat", "ConductiveDotFraction", "Mounting",
-     "Conductive adhesive dot area / pad area (one dot per pad)", 0.5),
+     "Conductive adhesive dot area / pad area (one dot per pad; default 0.5, 0 = none: printed "
+     "electrodes and FFC tails)", 0.5),
     ("App::PropertyInteger", "StructuralDots", "Mounting", "Structural adhesive dots under the "
      "body (default 1; 0 for touch pads and FFC tails)", 1),
     ("App::PropertyLength", "StructuralDotDiameter", "Mounting", "Structural dot diameter "
@@ -322,8 +323,8 @@ def _normalise(props):
 def _check_values(props, limits):
     shapes.limits_from_values(limits)            # ValueError naming a bad limit
     frac = props.get("ConductiveDotFraction", 0.5)
-    if isinstance(frac, bool) or not (0.0 < float(frac) <= 1.0):
-        raise ValueError("ConductiveDotFraction must be in (0, 1], got %r" % (frac,))
+    if isinstance(frac, bool) or not (0.0 <= float(frac) <= 1.0):
+        raise ValueError("ConductiveDotFraction must be in [0, 1] (0: no dot), got %r" % (frac,))
     dots = props.get("StructuralDots", 0)
     if isinstance(dots, bool) or int(dots) != dots or dots < 0:
         raise ValueError("StructuralDots must be an integer >= 0, got %r" % (dots,))

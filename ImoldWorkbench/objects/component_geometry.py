@@ -151,6 +151,7 @@ def _store(obj, fp, package):
     obj.FootprintOf = package
     obj.BodyHeight = shapes.default_body_height(fp)
     obj.StructuralDots = shapes.default_structural_dots(fp)
+    obj.ConductiveDotFraction = shapes.default_conductive_dot_fraction(fp)
     obj.StructuralDotDiameter = shapes.default_structural_dot_diameter(fp)
 
 

@@ -378,7 +378,7 @@ def test_bad_input_is_named_and_changes_nothing(design):
                (dict(position=(float("nan"), 0.0)), ValueError, "must be finite"),
                (dict(position=("a", 1)), ValueError, "position must be"),
                (dict(ArealMin=1.5), ValueError, "areal_range"),
-               (dict(conductive_dot_fraction=0.0), ValueError, "ConductiveDotFraction"),
+               (dict(conductive_dot_fraction=-0.1), ValueError, "ConductiveDotFraction"),
                (dict(StructuralDots=-1), ValueError, "StructuralDots"),
                (dict(Colour=1), TypeError, "unknown Component property 'Colour'")]
         for kwargs, exc, msg in bad:
@@ -442,6 +442,8 @@ def test_defaults_from_footprint_preferences_and_material(design, monkeypatch):
         ffc = make_component(setup, "FFC_P1.00mm_N08", position=(0, 30), reference="J1")
         made += [touch, ffc]
         assert touch.StructuralDots == 0 and touch.BodyHeight.Value == 0.0
+        # printed silver with nothing glued on it: no conductive dot either
+        assert touch.ConductiveDotFraction == 0.0 and ffc.ConductiveDotFraction == 0.0
         assert ffc.StructuralDots == 0 and ffc.BodyHeight.Value == pytest.approx(0.3)
         # a printed electrode follows the sheet like a trace: the ink's limits, any slope
         assert touch.MaxStrain == pytest.approx(0.35) and touch.MaxTilt.Value == 90.0
