@@ -3,7 +3,7 @@
 Imported only by InitGui.py's workbench (GUI up). Nothing here computes anything: the work
 happens in the layers below so that FreeCADCmd and `python -m ImoldWorkbench` behave the same.
 One module per feature (cmd_forming_setup, cmd_trace, cmd_calibration, cmd_component,
-cmd_nets); each
+cmd_nets, cmd_print); each
 feature's command group loads on its own, so one broken feature never takes the workbench down.
 """
 
@@ -35,7 +35,8 @@ def _optional_command_groups():
     for title, modname in (("iMold traces", "ImoldWorkbench.Commands.cmd_trace"),
                            ("iMold calibration", "ImoldWorkbench.Commands.cmd_calibration"),
                            ("iMold components", "ImoldWorkbench.Commands.cmd_component"),
-                           ("iMold nets", "ImoldWorkbench.Commands.cmd_nets")):
+                           ("iMold nets", "ImoldWorkbench.Commands.cmd_nets"),
+                           ("iMold print", "ImoldWorkbench.Commands.cmd_print")):
         try:
             import importlib
             mod = importlib.import_module(modname)
