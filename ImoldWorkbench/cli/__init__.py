@@ -92,11 +92,13 @@ class _Interruptible:
 def main(argv=None, prog=PROG):
     """Run the CLI; returns the exit code (never raises for bad input). ``prog`` is the command
     named in usage messages (the freecadcmd runner passes its own)."""
-    parser = build_parser(prog)
     try:
+        parser = build_parser(prog)
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage errors are exit 2, --help is 0
         return int(exc.code or 0)
+    except KeyboardInterrupt:  # Ctrl-C before the run began: nothing was written
+        return _interrupted("imold", "SIGINT")
     with _Interruptible():     # also around the error reports: a second Ctrl-C lands here
         return _run(args)
 

@@ -23,7 +23,7 @@ from ImoldWorkbench.cli.common import (EXIT_DESIGN_FAILS, EXIT_OK, InputError,
 
 
 def add_parser(subparsers):
-    from ImoldWorkbench.objects.export import FORMATS
+    from ImoldWorkbench.app.export_formats import FORMATS
     p = subparsers.add_parser(
         "export", help="write the print layers (DXF, Gerber, SVG, PDF proof), placement and "
                        "dispense files and the formed circuit (STEP)",

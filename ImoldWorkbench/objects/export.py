@@ -20,29 +20,16 @@ components gives the outline and fiducials only, with a warning.
 
 import datetime
 import hashlib
-import importlib.util
 import os
 import re
 
 from ImoldWorkbench.app import atomic_write
+from ImoldWorkbench.app.export_formats import FORMATS
 from ImoldWorkbench.app import print_geometry as pg
 from ImoldWorkbench.app.units import to_mm
 from ImoldWorkbench.objects.print_layer import print_layers_of
 from ImoldWorkbench.objects.print_layer_inputs import collect
 from ImoldWorkbench.objects.stored_map import is_forming_setup
-
-FORMATS = ("dxf", "gbr", "svg", "pdf", "pos", "dispense", "step")
-TWO_D_FORMATS = FORMATS[:-1]
-STEP_MODULE = "ImoldWorkbench.app.export_step"
-
-
-def step_available():
-    """True when the STEP exporter (app/export_step.py) is installed."""
-    try:
-        return importlib.util.find_spec(STEP_MODULE) is not None
-    except (ImportError, ValueError):
-        return False
-
 
 class HashedOutputs(atomic_write.StagedOutputs):
     """StagedOutputs that records each staged file's sha256 and size (for a manifest)."""
@@ -82,9 +69,6 @@ def normalise_formats(formats):
             out.append(f)
     if not out:
         raise ValueError("no export format given (known: %s)" % ", ".join(FORMATS))
-    if "step" in out and not step_available():
-        raise ValueError("STEP export not available yet (ImoldWorkbench/app/export_step.py is "
-                         "missing); choose from %s" % ", ".join(TWO_D_FORMATS))
     return out
 
 
