@@ -10,15 +10,12 @@ import FreeCADGui
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.messages import message
-from ImoldWorkbench.gui.selection import is_forming_setup, setup_for
+from ImoldWorkbench.gui.selection import any_setup_with_results, has_results, setup_for
 
 CMD_ADD_COMPONENT = "Imold_AddComponent"
 COMMAND_NAMES = [CMD_ADD_COMPONENT]
 
 
-def _has_results(setup):
-    return bool(getattr(setup, "SolveStamp", "")) and setup.FormedMesh is not None \
-        and setup.SubstrateMesh is not None
 
 
 class AddComponent:
@@ -31,8 +28,7 @@ class AddComponent:
 
     def IsActive(self):
         doc = FreeCAD.ActiveDocument
-        return doc is not None and not FreeCADGui.Control.activeDialog() and \
-            any(is_forming_setup(o) and _has_results(o) for o in doc.Objects)
+        return not FreeCADGui.Control.activeDialog() and any_setup_with_results(doc)
 
     def Activated(self):
         doc = FreeCAD.ActiveDocument
@@ -40,7 +36,7 @@ class AddComponent:
         if setup is None:
             message("Select a forming setup first (there are several in this document).")
             return
-        if not _has_results(setup):
+        if not has_results(setup):
             message("The forming setup '%s' has no results yet: recompute it first."
                     % setup.Label)
             return

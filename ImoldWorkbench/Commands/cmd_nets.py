@@ -11,7 +11,7 @@ from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.doc_commands import console_value, run_in_transaction
 from ImoldWorkbench.gui.messages import message, status
-from ImoldWorkbench.gui.selection import is_forming_setup, setup_for
+from ImoldWorkbench.gui.selection import any_setup_with_results, has_results, setup_for
 from ImoldWorkbench.objects import object_types
 
 CMD_IMPORT_NETLIST = "Imold_ImportNetlist"
@@ -20,8 +20,6 @@ CMD_SUGGEST = "Imold_SuggestPlacement"
 COMMAND_NAMES = [CMD_IMPORT_NETLIST, CMD_ROUTE, CMD_SUGGEST]
 
 
-def _has_results(setup):
-    return bool(getattr(setup, "SolveStamp", "")) and setup.FormedMesh is not None
 
 
 def _selected(kind):
@@ -46,14 +44,13 @@ class ImportNetlist:
 
     def IsActive(self):
         doc = FreeCAD.ActiveDocument
-        return doc is not None and any(is_forming_setup(o) and _has_results(o)
-                                       for o in doc.Objects)
+        return any_setup_with_results(doc)
 
     def Activated(self):
         from PySide import QtGui
         doc = FreeCAD.ActiveDocument
         setup = setup_for(doc, FreeCADGui.Selection.getSelection())
-        if setup is None or not _has_results(setup):
+        if setup is None or not has_results(setup):
             message("Select a forming setup with results first.")
             return
         path, _filter = QtGui.QFileDialog.getOpenFileName(

@@ -22,7 +22,8 @@ from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.doc_commands import (console_value, forget_console_value, run_lines,
                                              run_in_transaction)
 from ImoldWorkbench.gui.messages import message, status
-from ImoldWorkbench.gui.selection import is_forming_setup, setup_for
+from ImoldWorkbench.gui.selection import (any_setup_with_results, has_results, is_forming_setup,
+                                          setup_for)
 from ImoldWorkbench.objects.component import component_row, is_component
 from ImoldWorkbench.objects.net import net_row
 from ImoldWorkbench.objects.net_lookup import is_net
@@ -35,8 +36,6 @@ COMMAND_NAMES = [CMD_NEW_PRINT_LAYER, CMD_EXPORT]
 _last_folder = {"path": ""}     # the folder of the previous export (this session)
 
 
-def _has_results(setup):
-    return bool(getattr(setup, "SolveStamp", "")) and setup.FormedMesh is not None
 
 
 def _one_line(text):
@@ -73,13 +72,12 @@ class NewPrintLayer:
 
     def IsActive(self):
         doc = FreeCAD.ActiveDocument
-        return doc is not None and any(is_forming_setup(o) and _has_results(o)
-                                       for o in doc.Objects)
+        return any_setup_with_results(doc)
 
     def Activated(self):
         doc = FreeCAD.ActiveDocument
         setup = setup_for(doc, FreeCADGui.Selection.getSelection())
-        if setup is None or not _has_results(setup):
+        if setup is None or not has_results(setup):
             message("Select a forming setup with results first.")
             return
         have = print_layers_of(setup)

@@ -86,3 +86,14 @@ def object_error(obj):
             msg = msg[len("failed:"):].strip()
         return msg or "state %s" % ", ".join(state)
     return None
+
+
+def has_results(setup):
+    """The setup has been solved: its FormedMesh and SubstrateMesh hold a map."""
+    return bool(getattr(setup, "SolveStamp", "")) and getattr(setup, "FormedMesh", None) is not None \
+        and getattr(setup, "SubstrateMesh", None) is not None
+
+
+def any_setup_with_results(doc):
+    """doc has a forming setup with results (what the component / net / print commands need)."""
+    return doc is not None and any(is_forming_setup(o) and has_results(o) for o in doc.Objects)

@@ -40,3 +40,31 @@ class ViewProviderBase:
 
     def __setstate__(self, state):
         return None
+
+
+class EditsWithPanel:
+    """Mixin for view providers whose object has a task panel: double-click and Edit open it
+    (open_panel(obj) shows it; True when it did), closing the dialog ends the edit."""
+
+    def open_panel(self, obj):
+        raise NotImplementedError
+
+    def setEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None
+        return bool(self.open_panel(vobj.Object))
+
+    def unsetEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None
+        try:
+            import FreeCADGui
+            FreeCADGui.Control.closeDialog()
+        except Exception:  # no dialog open
+            pass
+        return True
+
+    def doubleClicked(self, vobj):
+        import FreeCADGui
+        FreeCADGui.ActiveDocument.setEdit(vobj.Object.Name, 0)
+        return True

@@ -6,7 +6,7 @@ this view provider copies it to ShapeColor on every update. No Qt at module leve
 (make_component imports it under FreeCAD.GuiUp).
 """
 
-from ImoldWorkbench.viewproviders.view_base import ViewProviderBase
+from ImoldWorkbench.viewproviders.view_base import EditsWithPanel, ViewProviderBase
 
 
 def ensure_view(obj):
@@ -35,7 +35,7 @@ def apply_colors(obj):
             pass
 
 
-class ViewProviderComponent(ViewProviderBase):
+class ViewProviderComponent(EditsWithPanel, ViewProviderBase):
     ICON = "Component"
 
     def claimChildren(self):
@@ -47,30 +47,12 @@ class ViewProviderComponent(ViewProviderBase):
         if prop in ("Shape", "StatusColor", "SubstrateView"):
             apply_colors(obj)
 
-    def setEdit(self, vobj, mode=0):
-        """Open the component's task panel (edit package, reference, position ...)."""
-        if mode != 0:
-            return None
-        obj = vobj.Object
+    def open_panel(self, obj):
+        """The component's task panel (edit package, reference, position ...)."""
         if obj.Setup is None:
             return False
         from ImoldWorkbench.taskpanels.task_component import open_panel
         open_panel(obj.Setup, obj)
-        return True
-
-    def unsetEdit(self, vobj, mode=0):
-        if mode != 0:
-            return None
-        try:
-            import FreeCADGui
-            FreeCADGui.Control.closeDialog()
-        except Exception:  # no dialog open
-            pass
-        return True
-
-    def doubleClicked(self, vobj):
-        import FreeCADGui
-        FreeCADGui.ActiveDocument.setEdit(vobj.Object.Name, 0)
         return True
 
     def onDelete(self, vobj, subelements):

@@ -6,7 +6,7 @@ No Qt at module level (make_forming_setup imports it under FreeCAD.GuiUp).
 
 from ImoldWorkbench.objects import object_types
 from ImoldWorkbench.viewproviders.polygon_offset import draw_lines_over
-from ImoldWorkbench.viewproviders.view_base import ViewProviderBase
+from ImoldWorkbench.viewproviders.view_base import EditsWithPanel, ViewProviderBase
 
 def _ask_delete_dependents(setup, traces, sketches, parts=(), nets=()):
     """Ask whether the traces, substrate sketches, components and nets drawn on a setup go with
@@ -19,7 +19,7 @@ def _ask_delete_dependents(setup, traces, sketches, parts=(), nets=()):
                default_yes=True)
 
 
-class ViewProviderFormingSetup(ViewProviderBase):
+class ViewProviderFormingSetup(EditsWithPanel, ViewProviderBase):
     """Shows FormedMesh and SubstrateMesh under the setup in the tree."""
 
     ICON = "FormingSetup"
@@ -46,31 +46,14 @@ class ViewProviderFormingSetup(ViewProviderBase):
             for child in (getattr(obj, "FormedMesh", None), getattr(obj, "SubstrateMesh", None)):
                 draw_lines_over(child)
 
-    def setEdit(self, vobj, mode=0):
-        """Open the forming setup's task panel."""
-        if mode != 0:
-            return None
+    def open_panel(self, obj):
+        """The forming setup's task panel."""
         try:
             import FreeCADGui
             from ImoldWorkbench.taskpanels.task_forming_setup import FormingSetupTaskPanel
         except ImportError:
             return False
-        FreeCADGui.Control.showDialog(FormingSetupTaskPanel(vobj.Object))
-        return True
-
-    def unsetEdit(self, vobj, mode=0):
-        if mode != 0:
-            return None
-        try:
-            import FreeCADGui
-            FreeCADGui.Control.closeDialog()
-        except Exception:  # no dialog open
-            pass
-        return True
-
-    def doubleClicked(self, vobj):
-        import FreeCADGui
-        FreeCADGui.ActiveDocument.setEdit(vobj.Object.Name, 0)
+        FreeCADGui.Control.showDialog(FormingSetupTaskPanel(obj))
         return True
 
     def onDelete(self, vobj, subelements):

@@ -14,22 +14,8 @@ OFFSET_FACTOR, OFFSET_UNITS = 0.5, 1.0
 
 
 def _offset_over(obj):
-    vobj = getattr(obj, "ViewObject", None)
-    if vobj is None:
-        return
-    try:
-        from pivy import coin
-        root = vobj.RootNode
-        for k in range(root.getNumChildren()):
-            if root.getChild(k).getName() == OFFSET_NODE:
-                return
-        node = coin.SoPolygonOffset()
-        node.setName(OFFSET_NODE)
-        node.factor.setValue(OFFSET_FACTOR)
-        node.units.setValue(OFFSET_UNITS)
-        root.insertChild(node, 0)
-    except Exception:   # display only
-        pass
+    from ImoldWorkbench.viewproviders.polygon_offset import push_back
+    push_back(obj, OFFSET_NODE, OFFSET_FACTOR, OFFSET_UNITS)
 
 
 class ViewProviderSafeZoneOverlay(ViewProviderBase):
