@@ -11,7 +11,7 @@ from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.doc_commands import console_value, run_in_transaction
 from ImoldWorkbench.gui.messages import message, status
-from ImoldWorkbench.gui.selection import any_setup_with_results, has_results, setup_for
+from ImoldWorkbench.gui.selection import any_setup_with_results, solved_setup
 from ImoldWorkbench.objects import object_types
 
 CMD_IMPORT_NETLIST = "Imold_ImportNetlist"
@@ -49,9 +49,8 @@ class ImportNetlist:
     def Activated(self):
         from PySide import QtGui
         doc = FreeCAD.ActiveDocument
-        setup = setup_for(doc, FreeCADGui.Selection.getSelection())
-        if setup is None or not has_results(setup):
-            message("Select a forming setup with results first.")
+        setup = solved_setup(doc, FreeCADGui.Selection.getSelection())
+        if setup is None:
             return
         path, _filter = QtGui.QFileDialog.getOpenFileName(
             FreeCADGui.getMainWindow(), "Import KiCad netlist", "",

@@ -22,8 +22,8 @@ from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.doc_commands import (console_value, forget_console_value, run_lines,
                                              run_in_transaction)
 from ImoldWorkbench.gui.messages import message, status
-from ImoldWorkbench.gui.selection import (any_setup_with_results, has_results, is_forming_setup,
-                                          setup_for)
+from ImoldWorkbench.gui.selection import (any_setup_with_results, is_forming_setup,
+                                          solved_setup)
 from ImoldWorkbench.objects.component import component_row, is_component
 from ImoldWorkbench.objects.net import net_row
 from ImoldWorkbench.objects.net_lookup import is_net
@@ -76,9 +76,8 @@ class NewPrintLayer:
 
     def Activated(self):
         doc = FreeCAD.ActiveDocument
-        setup = setup_for(doc, FreeCADGui.Selection.getSelection())
-        if setup is None or not has_results(setup):
-            message("Select a forming setup with results first.")
+        setup = solved_setup(doc, FreeCADGui.Selection.getSelection())
+        if setup is None:
             return
         have = print_layers_of(setup)
         if have:

@@ -97,3 +97,14 @@ def has_results(setup):
 def any_setup_with_results(doc):
     """doc has a forming setup with results (what the component / net / print commands need)."""
     return doc is not None and any(is_forming_setup(o) and has_results(o) for o in doc.Objects)
+
+
+def solved_setup(doc, selected):
+    """The forming setup the selection means (or the document's only one) when it has results;
+    else None after saying so (gui.messages)."""
+    from ImoldWorkbench.gui.messages import message
+    setup = setup_for(doc, selected)
+    if setup is None or not has_results(setup):
+        message("Select a forming setup with results first.")
+        return None
+    return setup

@@ -42,6 +42,24 @@ class ViewProviderBase:
         return None
 
 
+def refresh_report_later(doc):
+    """Rewrite doc's report sheet when the event loop runs again: FreeCAD deletes an object
+    after its view provider's onDelete returns, so its row can only be dropped then."""
+    try:
+        from PySide import QtCore
+
+        from ImoldWorkbench.objects.report import refresh_report
+
+        def later():
+            try:
+                refresh_report(doc)
+            except Exception:   # the document may be closed by then
+                pass
+        QtCore.QTimer.singleShot(0, later)
+    except Exception:
+        pass
+
+
 class EditsWithPanel:
     """Mixin for view providers whose object has a task panel: double-click and Edit open it
     (open_panel(obj) shows it; True when it did), closing the dialog ends the edit."""

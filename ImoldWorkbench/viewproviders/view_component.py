@@ -6,7 +6,8 @@ this view provider copies it to ShapeColor on every update. No Qt at module leve
 (make_component imports it under FreeCAD.GuiUp).
 """
 
-from ImoldWorkbench.viewproviders.view_base import EditsWithPanel, ViewProviderBase
+from ImoldWorkbench.viewproviders.view_base import (EditsWithPanel, ViewProviderBase,
+                                                   refresh_report_later)
 
 
 def ensure_view(obj):
@@ -65,18 +66,5 @@ class ViewProviderComponent(EditsWithPanel, ViewProviderBase):
         for other in doc.Objects:
             if other is not obj and obj.Name in list(getattr(other, "Conflicts", []) or []):
                 other.touch()
-        # FreeCAD deletes the component after this returns: drop its report row then.
-        try:
-            from PySide import QtCore
-
-            from ImoldWorkbench.objects.report import refresh_report
-
-            def later():
-                try:
-                    refresh_report(doc)
-                except Exception:   # the document may be closed by then
-                    pass
-            QtCore.QTimer.singleShot(0, later)
-        except Exception:
-            pass
+        refresh_report_later(doc)     # its row goes once FreeCAD has deleted it
         return True

@@ -4,7 +4,7 @@ The colours are data on the trace (StrainColors, one per wire edge; StatusColor)
 made headless shows them too; this view provider copies them to LineColorArray on every update.
 """
 
-from ImoldWorkbench.viewproviders.view_base import ViewProviderBase
+from ImoldWorkbench.viewproviders.view_base import ViewProviderBase, refresh_report_later
 
 
 def ensure_view(obj):
@@ -54,18 +54,5 @@ class ViewProviderTrace(ViewProviderBase):
         doc = obj.Document
         if m is not None and doc.getObject(m.Name) is not None:
             doc.removeObject(m.Name)
-        # FreeCAD deletes the trace after this returns: drop its report row then.
-        try:
-            from PySide import QtCore
-
-            from ImoldWorkbench.objects.report import refresh_report
-
-            def later():
-                try:
-                    refresh_report(doc)
-                except Exception:   # the document may be closed by then
-                    pass
-            QtCore.QTimer.singleShot(0, later)
-        except Exception:
-            pass
+        refresh_report_later(doc)     # its row goes once FreeCAD has deleted it
         return True
