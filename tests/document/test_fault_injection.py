@@ -313,18 +313,22 @@ def test_killed_run_leaves_a_temporary_the_next_run_removes(inputs, unchanged, t
 
 
 def test_interrupt_under_freecadcmd(inputs, unchanged, tmp_path):
+    (tmp_path / "tmp").mkdir()
     outdir = tmp_path / "out"
     outdir.mkdir()
     out = str(outdir / "d.FCStd")
     exe = shutil.which("freecadcmd")
     proc = subprocess.Popen([exe, FREECADCMD_RUNNER, "--"] +
                             map_args(inputs, out, "--mesh-size", "0.8"), cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while proc.poll() is None and time.time() - t0 < 4.0:
-        time.sleep(0.05)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, TMPDIR=str(tmp_path / "tmp")))
+    # SIGTERM while gmsh meshes (its temporary folder exists): mid-run however fast the run is
+    meshing = _meshing(tmp_path)
+    deadline = time.time() + 240
+    while proc.poll() is None and not meshing(proc) and time.time() < deadline:
+        time.sleep(0.02)
+    assert proc.poll() is None, "the map ended before meshing was seen: %r" % proc.returncode
+    proc.send_signal(signal.SIGTERM)
     o, e = proc.communicate(timeout=240)
     assert proc.returncode == EXIT_INTERRUPTED, (proc.returncode, o[-1500:], e[-1500:])
     assert "imold map: interrupted" in e and "Traceback" not in o + e
