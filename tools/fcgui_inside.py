@@ -36,6 +36,19 @@ def pump(seconds=0.5):
 ANSWER = None   # a QMessageBox.StandardButton to press instead of closing (e.g. Yes)
 
 
+def take_dialogs():
+    """The modal dialogs closed (recorded in DIALOGS) since the last call, then forgotten."""
+    out = list(DIALOGS)
+    del DIALOGS[:]
+    return out
+
+
+def status_bar():
+    """The main window's status-bar message now."""
+    import FreeCADGui
+    return FreeCADGui.getMainWindow().statusBar().currentMessage()
+
+
 def _close_modal_dialogs():
     w = QtGui.QApplication.activeModalWidget()
     if isinstance(w, QtGui.QMessageBox):

@@ -9,8 +9,8 @@ import FreeCADGui
 
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
-from ImoldWorkbench.gui.doc_commands import console_value, run_in_transaction
-from ImoldWorkbench.gui.messages import message, status
+from ImoldWorkbench.gui.doc_commands import console_value, run_or_report
+from ImoldWorkbench.gui.messages import status
 from ImoldWorkbench.gui.selection import any_setup_with_results, solved_setup
 from ImoldWorkbench.objects import object_types
 
@@ -24,15 +24,6 @@ COMMAND_NAMES = [CMD_IMPORT_NETLIST, CMD_ROUTE, CMD_SUGGEST]
 
 def _selected(kind):
     return [o for o in FreeCADGui.Selection.getSelection() if object_types.is_of_type(o, kind)]
-
-
-def _run(doc, title, lines):
-    try:
-        run_in_transaction(doc, title, lines)
-    except Exception as exc:
-        message("%s failed, nothing was changed: %s" % (title, " ".join(str(exc).split())))
-        return False
-    return True
 
 
 class ImportNetlist:
@@ -61,7 +52,7 @@ class ImportNetlist:
             FreeCADGui.getMainWindow(), "KiCad footprint folder (Cancel: the iMold library "
             "only)", "")
         dirs = [folder] if folder else []
-        if not _run(doc, "Import KiCad netlist", [
+        if not run_or_report(doc, "Import KiCad netlist", [
                 "import ImoldWorkbench.api as imold",
                 "_netlist = imold.import_kicad_netlist(App.ActiveDocument.getObject(%r), %r, "
                 "footprint_dirs=%r)" % (setup.Name, path, dirs),
@@ -99,7 +90,7 @@ class RouteNets:
         lines += ["_routed += imold.route_net(App.ActiveDocument.getObject(%r))" % n.Name
                   for n in nets]
         lines.append("App.ActiveDocument.recompute()")
-        if not _run(doc, "Route nets", lines):
+        if not run_or_report(doc, "Route nets", lines):
             return
         routed = console_value("_routed") or []
         failing = [t.Label for t in routed if t.Status != "PASS"]
@@ -130,7 +121,7 @@ class SuggestPlacement:
         else:
             line = "_placed = imold.place_components([%s])" % ", ".join(
                 "App.ActiveDocument.getObject(%r)" % c.Name for c in comps)
-        if not _run(doc, "Suggest placement", ["import ImoldWorkbench.api as imold", line,
+        if not run_or_report(doc, "Suggest placement", ["import ImoldWorkbench.api as imold", line,
                                                "App.ActiveDocument.recompute()"]):
             return
         res = console_value("_placed") or {}

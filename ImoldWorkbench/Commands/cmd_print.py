@@ -17,10 +17,11 @@ import os
 import FreeCAD
 import FreeCADGui
 
+from ImoldWorkbench.app.mold_import import one_line
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.doc_commands import (console_value, forget_console_value, run_lines,
-                                             run_in_transaction)
+                                             run_or_report)
 from ImoldWorkbench.gui.messages import message, status
 from ImoldWorkbench.gui.selection import (any_setup_with_results, is_forming_setup,
                                           solved_setup)
@@ -36,10 +37,6 @@ COMMAND_NAMES = [CMD_NEW_PRINT_LAYER, CMD_EXPORT]
 _last_folder = {"path": ""}     # the folder of the previous export (this session)
 
 
-
-
-def _one_line(text):
-    return " ".join(str(text).split())
 
 
 def failing_items(doc):
@@ -59,7 +56,7 @@ def failing_items(doc):
             continue
         if row["status"] != "PASS":
             reasons = row.get("reasons") or []
-            out.append((kind, name, row["status"], _one_line(reasons[0]) if reasons else ""))
+            out.append((kind, name, row["status"], one_line(reasons[0]) if reasons else ""))
     return out
 
 
@@ -85,14 +82,11 @@ class NewPrintLayer:
                     % (setup.Label, have[0].Label))
             return
         forget_console_value("_print_layer")
-        try:
-            run_in_transaction(doc, "New print layer", [
+        if not run_or_report(doc, "New print layer", [
                 "import ImoldWorkbench.api as imold",
                 "_print_layer = imold.make_print_layer(App.getDocument(%r).getObject(%r))"
                 % (doc.Name, setup.Name),
-                "App.getDocument(%r).recompute()" % doc.Name])
-        except Exception as exc:
-            message("New print layer failed, nothing was changed: %s" % _one_line(exc))
+                "App.getDocument(%r).recompute()" % doc.Name]):
             return
         layer = console_value("_print_layer")
         text = "iMold: print layer '%s' of '%s': %s, conductor %.1f mm^2, %d crossings" % (
@@ -131,7 +125,7 @@ class ExportFiles:
             run_lines(["import ImoldWorkbench.api as imold",
                        "_exported = imold.export(App.getDocument(%r), %r)" % (doc.Name, folder)])
         except Exception as exc:
-            message("Export failed, nothing was written: %s" % _one_line(exc))
+            message("Export failed, nothing was written: %s" % one_line(exc))
             return
         _last_folder["path"] = folder
         files = list(console_value("_exported") or [])

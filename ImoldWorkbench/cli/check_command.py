@@ -70,17 +70,9 @@ def _format(row):
     return s
 
 
-def _format_component(row):
-    from ImoldWorkbench.objects.design_check import component_line
-    s = "%-6s %s" % (row["status"], component_line(row))
-    if row["reasons"]:
-        s += "\n       " + "\n       ".join(row["reasons"])
-    return s
-
-
-def _format_net(row):
-    from ImoldWorkbench.objects.design_check import net_line
-    s = "%-6s %s" % (row["status"], net_line(row))
+def _format_row(row, describe):
+    """A component's or net's line (describe(row), design_check) and its reasons below it."""
+    s = "%-6s %s" % (row["status"], describe(row))
     if row["reasons"]:
         s += "\n       " + "\n       ".join(row["reasons"])
     return s
@@ -93,7 +85,7 @@ def run(args):
     FreeCAD, doc = open_checked(path, "imold check", " (the traces do not need them; freecadcmd "
                                 "loads every workbench)")
     try:
-        from ImoldWorkbench.objects.design_check import check
+        from ImoldWorkbench.objects.design_check import check, component_line, net_line
         with quiet_freecad_errors(FreeCAD):   # a trace in ERROR lists its reason itself
             report = check(doc)
     finally:
@@ -108,13 +100,13 @@ def run(args):
         print("imold check: %s: %d traces, %d pass, %d fail, %d error"
               % (path, sm["total"], sm["pass"], sm["fail"], sm["error"]), file=human)
     for row in report["components"]:
-        print(_format_component(row), file=human)
+        print(_format_row(row, component_line), file=human)
     if cs["total"]:
         print("imold check: %s: %d components, %d pass, %d fail, %d error"
               % (path, cs["total"], cs["pass"], cs["fail"], cs["error"]), file=human)
     ns = report["net_summary"]
     for row in report["nets"]:
-        print(_format_net(row), file=human)
+        print(_format_row(row, net_line), file=human)
     if ns["total"]:
         print("imold check: %s: %d nets, %d pass, %d fail, %d error"
               % (path, ns["total"], ns["pass"], ns["fail"], ns["error"]), file=human)

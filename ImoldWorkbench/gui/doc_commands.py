@@ -25,6 +25,19 @@ def run_in_transaction(doc, title, lines, check=None):
     doc.commitTransaction()
 
 
+def run_or_report(doc, title, lines, check=None):
+    """run_in_transaction; on failure say "<title> failed, nothing was changed: <reason>" (one
+    line, gui.messages) and return False, else True."""
+    from ImoldWorkbench.app.mold_import import one_line
+    from ImoldWorkbench.gui.messages import message
+    try:
+        run_in_transaction(doc, title, lines, check)
+    except Exception as exc:
+        message("%s failed, nothing was changed: %s" % (title, one_line(exc)))
+        return False
+    return True
+
+
 def console_value(name):
     """A variable of FreeCAD's Python console namespace (where doCommand lines run)."""
     import __main__

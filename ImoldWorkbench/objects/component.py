@@ -33,7 +33,8 @@ from ImoldWorkbench.app.units import to_mm
 from ImoldWorkbench.objects import object_types, report
 from ImoldWorkbench.objects.component_geometry import (  # the pin functions re-exported
     all_components, material_record, value_of, resolve_package, components_of, conflicts,
-    courtyard, find_pin, footprint_of, is_component, limits_of, pin_polygon, pins,
+    courtyard, find_pin, footprint_of, is_component, limits_of, link_pin_components,
+    pin_owners, pin_polygon, pins,
     placed_footprint, set_footprint, touch_conflicting)
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
@@ -45,7 +46,8 @@ FreeCAD = ensure_freecad()
 __all__ = ["Component", "make_component", "remove_component", "suggest_placement",
            "place_components",
            "component_row", "is_component", "components_of", "courtyard", "pins",
-           "pin_polygon", "find_pin", "footprint_of", "set_footprint", "conflicts"]
+           "pin_polygon", "find_pin", "pin_owners", "link_pin_components", "footprint_of",
+           "set_footprint", "conflicts"]
 STATE_VERSION = 1
 PASS_COLOR = (0.0, 0.67, 0.0)
 FAIL_COLOR = (0.9, 0.0, 0.0)

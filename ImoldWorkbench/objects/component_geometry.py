@@ -93,15 +93,35 @@ def pin_polygon(component, pin):
         ", ".join(p.number for p in footprint_of(component).pads)))
 
 
-def find_pin(doc, name):
-    """(component, pad number) of pin ``name`` ("U1.1"); ValueError with close matches."""
+def pin_owners(doc):
+    """{pin name: (component, pad number)} of every component of doc (a component without a
+    valid footprint has no pins)."""
     names = {}
     for c in all_components(doc):
         try:
             for pin in pins(c):
                 names.setdefault(pin, (c, pin[len(c.Reference) + 1:]))
         except ValueError:
-            continue           # a component without a valid footprint has no pins
+            continue
+    return names
+
+
+def link_pin_components(obj, pin_names):
+    """Keep obj.PinComponents = the components of ``pin_names`` in order (unknown pins are
+    skipped: the object's recompute names them), so moving a part recomputes obj."""
+    owners = pin_owners(obj.Document)
+    comps = []
+    for p in pin_names:
+        comp = owners.get(p, (None, None))[0]
+        if comp is not None and comp not in comps:
+            comps.append(comp)
+    if list(obj.PinComponents) != comps:
+        obj.PinComponents = comps
+
+
+def find_pin(doc, name):
+    """(component, pad number) of pin ``name`` ("U1.1"); ValueError with close matches."""
+    names = pin_owners(doc)
     if name in names:
         return names[name]
     refs = sorted({c.Reference for c, _n in names.values()})

@@ -26,13 +26,9 @@ def check(doc):
     report_object(doc, create=bool(traces or comps or nets))
     for o in traces + comps + nets:
         o.touch()
+    # (a net reads its traces' resistances and every copper of its sheet: it brings itself up
+    # to date once the whole recompute is done, Net.after_recompute)
     doc.recompute()
-    # A net reads its traces' resistances: recompute the nets once more after everything
-    # else, whatever order FreeCAD chose for objects that do not link each other.
-    for n in nets:
-        n.touch()
-    if nets:
-        doc.recompute()
     refresh_report(doc)      # also when every trace was skipped (a failed setup or sketch)
     rows = [trace_row(t) for t in traces]
     crows = [component_row(c) for c in comps]
@@ -46,7 +42,7 @@ def check(doc):
 
 def summary_text(report):
     """Human-readable summary of a check() report: the trace totals, one line per trace, then
-    (if any) the component totals and one line per component."""
+    (if any) the component totals and one line per component, then the same for the nets."""
     sm = report["summary"]
     lines = ["iMold check: %d traces, %d pass, %d fail, %d error"
              % (sm["total"], sm["pass"], sm["fail"], sm["error"])]
@@ -60,23 +56,17 @@ def summary_text(report):
         if r["reasons"]:
             line += " (" + "; ".join(r["reasons"]) + ")"
         lines.append(line)
-    comps = report.get("components") or []
-    if comps:
-        cs = report["component_summary"]
-        lines.append("iMold check: %d components, %d pass, %d fail, %d error"
-                     % (cs["total"], cs["pass"], cs["fail"], cs["error"]))
-        for r in comps:
-            line = "  %-5s %s" % (r["status"], component_line(r))
-            if r["reasons"]:
-                line += " (" + "; ".join(r["reasons"]) + ")"
-            lines.append(line)
-    nets = report.get("nets") or []
-    if nets:
-        ns = report["net_summary"]
-        lines.append("iMold check: %d nets, %d pass, %d fail, %d error"
-                     % (ns["total"], ns["pass"], ns["fail"], ns["error"]))
-        for r in nets:
-            line = "  %-5s %s" % (r["status"], net_line(r))
+    # the parts, then the nets: a totals line and one line per row, when there are any
+    for key, noun, describe in (("component", "components", component_line),
+                                ("net", "nets", net_line)):
+        rows = report.get(noun) or []
+        if not rows:
+            continue
+        sm = report[key + "_summary"]
+        lines.append("iMold check: %d %s, %d pass, %d fail, %d error"
+                     % (sm["total"], noun, sm["pass"], sm["fail"], sm["error"]))
+        for r in rows:
+            line = "  %-5s %s" % (r["status"], describe(r))
             if r["reasons"]:
                 line += " (" + "; ".join(r["reasons"]) + ")"
             lines.append(line)

@@ -100,7 +100,7 @@ class Net(ProxyBase):
 
     def onChanged(self, obj, prop):
         if prop == "Pins" and "PinComponents" in obj.PropertiesList:
-            link_components(obj)
+            component.link_pin_components(obj, obj.Pins)
 
     def execute(self, obj):
         try:
@@ -133,8 +133,10 @@ class Net(ProxyBase):
         """This net's entry of the setup's copper analysis (dict), without document changes."""
         if not is_forming_setup(obj.Setup):
             raise ValueError("net '%s' has no forming setup (deleted?)" % obj.NetName)
+        owners = component.pin_owners(obj.Document)
         for p in obj.Pins:
-            comp, _num = component.find_pin(obj.Document, p)
+            # find_pin only for a pin that is not there: it names the close matches
+            comp, _num = owners[p] if p in owners else component.find_pin(obj.Document, p)
             if comp.Setup != obj.Setup:
                 raise ValueError("pin %s belongs to %s on another forming setup"
                                  % (p, comp.Reference))
@@ -186,20 +188,6 @@ def _ratsnest_shape(obj, segments):
     if is_forming_setup(obj.Setup) and obj.Setup.SubstrateMesh is not None:
         shape.Placement = substrate_placement(obj.Setup)
     return shape
-
-
-def link_components(obj):
-    """Keep obj.PinComponents = the components of its pins (unknown pins: the recompute says)."""
-    comps = []
-    for p in obj.Pins:
-        try:
-            comp, _num = component.find_pin(obj.Document, p)
-        except ValueError:
-            continue
-        if comp not in comps:
-            comps.append(comp)
-    if list(obj.PinComponents) != comps:
-        obj.PinComponents = comps
 
 
 def _net_error(n):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ImoldWorkbench.app.units import to_mm
 from ImoldWorkbench.objects import component
-from ImoldWorkbench.objects.net_lookup import nets_of
+from ImoldWorkbench.objects.net_lookup import net_tables, nets_of
 
 _LAST = {}          # setup name -> (key, result)
 
@@ -24,12 +24,7 @@ _LAST = {}          # setup name -> (key, result)
 def _copper(setup):
     from ImoldWorkbench.objects.trace import is_trace, sheet_polyline
     nets = nets_of(setup)
-    pin_net, trace_net = {}, {}
-    for n in nets:
-        for p in n.Pins:
-            pin_net[p] = n.NetName
-        for t in n.Traces:
-            trace_net[t.Name] = n.NetName
+    pin_net, trace_net = net_tables(setup)
     pins, labels = {}, {}
     for comp in component.components_of(setup):
         for name in component.pins(comp):

@@ -13,7 +13,7 @@ import json
 
 from ImoldWorkbench.app.units import to_mm
 from ImoldWorkbench.objects.component_geometry import components_of, placed_footprint
-from ImoldWorkbench.objects.net_lookup import nets_of
+from ImoldWorkbench.objects.net_lookup import net_tables, trace_net
 from ImoldWorkbench.objects.stored_map import is_forming_setup
 from ImoldWorkbench.objects.trace import is_trace, sheet_polyline
 
@@ -33,25 +33,13 @@ def sheet_outline(setup):
     return [(u0, v0), (u1, v0), (u1, v1), (u0, v1)]
 
 
-def _net_tables(setup):
-    """({trace Name: net name}, {pin: net name}) of setup's nets."""
-    by_trace, by_pin = {}, {}
-    for n in nets_of(setup):
-        for p in n.Pins:
-            by_pin.setdefault(p, n.NetName)
-        for t in n.Traces:
-            if t is not None:
-                by_trace.setdefault(t.Name, n.NetName)
-    return by_trace, by_pin
-
-
 def collect(setup):
     """{"traces", "pads", "conductive_dots", "structural_dots", "outline", "components"
     (placement rows for export_placement), "warnings", "trace_objects", "component_objects"}."""
     if not is_forming_setup(setup):
         raise ValueError("%r is not a FormingSetup" % (getattr(setup, "Label", setup),))
     outline = sheet_outline(setup)
-    by_trace, by_pin = _net_tables(setup)
+    by_pin, by_trace = net_tables(setup)
     warnings, traces, pads, cdots, sdots, rows = [], [], [], [], [], []
     tobjs, cobjs = traces_of(setup), components_of(setup)
     for t in tobjs:
@@ -64,11 +52,7 @@ def collect(setup):
             warnings.append("trace '%s' left out of the print layers: %s"
                             % (t.Label, " ".join(str(exc).split())))
             continue
-        net = by_trace.get(t.Name)
-        for pin in (getattr(t, "StartPin", ""), getattr(t, "EndPin", "")):
-            if net is None and pin:
-                net = by_pin.get(pin)
-        traces.append({"name": t.Label, "net": net, "width": width,
+        traces.append({"name": t.Label, "net": trace_net(t, by_pin, by_trace), "width": width,
                        "points": [(float(x), float(y)) for x, y in pts]})
     for c in cobjs:
         try:

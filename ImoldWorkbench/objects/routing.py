@@ -23,7 +23,7 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.units import to_mm
 from ImoldWorkbench.objects import component
 from ImoldWorkbench.objects.net import DEFAULT_CLEARANCE_MM, add_trace
-from ImoldWorkbench.objects.net_lookup import is_net, net_of_pin, nets_of
+from ImoldWorkbench.objects.net_lookup import is_net, net_of_pin, net_tables, trace_net
 from ImoldWorkbench.objects.net_analysis import analyse_setup
 from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
 from ImoldWorkbench.objects.trace import (TRACE_PARAMETERS, is_trace, make_trace_2d,
@@ -83,12 +83,7 @@ def _escape_stubs(comp, routed_pins, ends, keep):
 
 def _obstacles(setup, net_name, pins_here, comps_here, clearance, width, ends=None):
     from ImoldWorkbench.Solver.routing import Obstacle
-    pin_net, trace_net = {}, {}
-    for n in nets_of(setup):
-        for p in n.Pins:
-            pin_net[p] = n.NetName
-        for t in n.Traces:
-            trace_net[t.Name] = n.NetName
+    pin_net, trace_names = net_tables(setup)
     routed = set()
     for t in setup.Document.Objects:
         if is_trace(t) and t.Setup == setup:
@@ -110,12 +105,7 @@ def _obstacles(setup, net_name, pins_here, comps_here, clearance, width, ends=No
     for t in setup.Document.Objects:
         if not is_trace(t) or t.Setup != setup:
             continue
-        tnet = trace_net.get(t.Name)
-        if tnet is None:                    # a trace on no net: the net of its pins
-            for p in (t.StartPin, t.EndPin):
-                if p and pin_net.get(p):
-                    tnet = pin_net[p]
-                    break
+        tnet = trace_net(t, pin_net, trace_names)
         if net_name is not None and tnet == net_name:
             continue
         if {t.StartPin, t.EndPin} == set(pins_here):

@@ -20,18 +20,8 @@ def pin_names(trace):
 
 
 def link_pin_components(trace):
-    """Keep trace.PinComponents = the components of its pins (unknown pins are skipped here;
-    the recompute names them)."""
-    comps = []
-    for _prop, name in pin_names(trace):
-        try:
-            comp, _num = component.find_pin(trace.Document, name)
-        except ValueError:
-            continue
-        if comp not in comps:
-            comps.append(comp)
-    if list(trace.PinComponents) != comps:
-        trace.PinComponents = comps
+    """Keep trace.PinComponents = the components of its pins."""
+    component.link_pin_components(trace, [name for _prop, name in pin_names(trace)])
 
 
 def _nearest_on_outline(poly, p):

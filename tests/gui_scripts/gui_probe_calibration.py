@@ -25,10 +25,7 @@ MESH = 7.0
 RADIUS, PLATE = 35.0, 140.0
 
 
-def dialogs():
-    out = list(fcgui_inside.DIALOGS)
-    del fcgui_inside.DIALOGS[:]
-    return out
+dialogs = fcgui_inside.take_dialogs
 
 
 def click_ok():

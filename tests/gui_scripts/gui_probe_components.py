@@ -27,10 +27,7 @@ pump = fcgui_inside.pump
 CMD = "Imold_AddComponent"
 
 
-def dialogs():
-    d = list(fcgui_inside.DIALOGS)
-    del fcgui_inside.DIALOGS[:]
-    return d
+dialogs = fcgui_inside.take_dialogs
 
 
 def click_box(which):

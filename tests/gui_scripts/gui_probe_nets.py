@@ -21,16 +21,8 @@ from PySide import QtGui  # noqa: E402
 
 OUT = os.environ["IMOLD_GUI_OUT"]
 pump = fcgui_inside.pump
-
-
-def dialogs():
-    d = list(fcgui_inside.DIALOGS)
-    del fcgui_inside.DIALOGS[:]
-    return d
-
-
-def status_bar():
-    return FreeCADGui.getMainWindow().statusBar().currentMessage()
+dialogs = fcgui_inside.take_dialogs
+status_bar = fcgui_inside.status_bar
 
 
 def kinds(doc, kind):

@@ -27,14 +27,10 @@ pump = fcgui_inside.pump
 FOLDER_CALLS = []
 
 
-def dialogs():
-    d = list(fcgui_inside.DIALOGS)
-    del fcgui_inside.DIALOGS[:]
-    return d
+dialogs = fcgui_inside.take_dialogs
 
 
-def status_bar():
-    return FreeCADGui.getMainWindow().statusBar().currentMessage()
+status_bar = fcgui_inside.status_bar
 
 
 def report_text():

@@ -22,12 +22,7 @@ import Part  # noqa: E402
 OUT = os.environ["IMOLD_GUI_OUT"]
 V = FreeCAD.Vector
 pump = fcgui_inside.pump
-
-
-def dialogs():
-    d = list(fcgui_inside.DIALOGS)
-    del fcgui_inside.DIALOGS[:]
-    return d
+dialogs = fcgui_inside.take_dialogs
 
 
 def of_type(doc, name):
