@@ -40,6 +40,7 @@ from ImoldWorkbench.objects.component import (make_component, place_components, 
 from ImoldWorkbench.objects.net import make_net, remove_net  # noqa: E402
 from ImoldWorkbench.objects.netlist_import import import_kicad_netlist  # noqa: E402
 from ImoldWorkbench.objects.routing import route, route_net  # noqa: E402
+from ImoldWorkbench.objects.route_order import route_nets, routing_order  # noqa: E402
 from ImoldWorkbench.objects.print_layer import make_print_layer  # noqa: E402
 from ImoldWorkbench.objects.export import export  # noqa: E402
 from ImoldWorkbench.objects.safe_zone_overlay import hide_safe_zones, show_safe_zones  # noqa: E402
@@ -56,5 +57,5 @@ __all__ = ["make_forming_setup", "get_forming_map", "map_from_meshes", "setup_su
            "CalibrationError", "import_kicad_footprint", "footprint", "footprint_names",
            "check_placement", "safe_zone_map", "make_component", "remove_component",
            "suggest_placement", "make_net", "remove_net", "import_kicad_netlist", "route",
-           "route_net", "make_trace_2d", "place_components", "show_safe_zones",
-           "hide_safe_zones", "make_print_layer", "export"]
+           "route_net", "route_nets", "routing_order", "make_trace_2d", "place_components",
+           "show_safe_zones", "hide_safe_zones", "make_print_layer", "export"]

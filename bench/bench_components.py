@@ -10,11 +10,11 @@ The design (generated here as a KiCad 8 netlist, lengths mm): on the demo panel 
 about 15k triangles), an FFC tail J1 with 30 contacts, 10 LED chains (J1 -> R_k -> D_k -> J1,
 0402 resistor, 0603 LED) and 9 round touch electrodes (J1 -> T_k): 30 parts, 39 two-pin nets.
 The FFC tail is put at the front edge of the skirt first (where a connector tail leaves a real
-part); the import keeps it there. Timed: the netlist import (footprints resolved, every other
-part placed on a passing spot clear of
-the others and of the connector's escape zones, most connected first), then route_net of every
-net in turn in the escape order of the demo (ime_panel.escape_order: links between parts first,
-then the connector's feeds from its ends inwards; each route avoids the copper routed before),
+part); the import keeps it there. Timed: the netlist import (footprints resolved, the 29 other
+parts fanned out in front of the tail in contact order and each moved to a passing spot clear
+of the others and of the connector's escape zones), then route_net of every net in turn in
+api.routing_order (links between parts first, then the connector's feeds from its ends
+inwards; each route avoids the copper routed before; traces 0.35 mm wide, 0.3 mm clearance),
 then the document recompute (traces, components, nets: the results).
 The forming map is solved once before the clock starts. --write appends the printout to
 bench/RESULTS_placement.md.
@@ -37,6 +37,9 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad  # noqa: E402
 FreeCAD = ensure_freecad()
 
 CHAINS, TOUCH = 10, 9
+# 0.35 mm traces: the default ink prints no narrower than 0.3 mm *formed*, and forming thins a
+# trace across its length a little; 0.3 mm clearance
+WIDTH, CLEARANCE = 0.35, 0.3
 
 
 def netlist_text():
@@ -92,12 +95,10 @@ def run():
         imported = imold.import_kicad_netlist(setup, path)
         t1 = time.perf_counter()
     route_times, failed = [], []
-    from ImoldWorkbench.objects import component
-    tail = next(c for c in component.components_of(setup) if c.Reference == "J1")
-    for net in ime_panel.escape_order(nets_of(setup), tail):
+    for net in imold.routing_order(nets_of(setup)):
         t = time.perf_counter()
         try:
-            imold.route_net(net, width=0.3, clearance=0.3)
+            imold.route_net(net, width=WIDTH, clearance=CLEARANCE)
         except ValueError as exc:
             failed.append("%s: %s" % (net.NetName, exc))
         route_times.append(time.perf_counter() - t)

@@ -40,7 +40,7 @@ LAYOUT = {
     "J1": ((0.0, -55.0, 0.0), 0.0, False),
     "D3": ((66.0, 0.0, 2.0), 90.0, False),
 }
-FFC = "J1"   # the connector tail; its feeds are routed in escape_order, the parts sit in the
+FFC = "J1"   # the connector tail; its feeds are routed in api.routing_order, the parts sit in the
 #             order of their contacts
 WALL_PART = "D3"
 
@@ -65,31 +65,6 @@ def panel_shape():
     if len(shape.Solids) != 1 or not shape.isValid():
         raise RuntimeError("panel mold construction failed (%d solids)" % len(shape.Solids))
     return shape.Solids[0]
-
-
-def escape_order(nets, tail):
-    """The nets in the order their feeds leave the tail's contacts (nets not on the tail first):
-    the ones heading left of straight up from the left end inwards, the ones heading right from
-    the right end inwards.
-    A feed then never passes over a contact that is still to be routed (contacts in a row can
-    only be left along their long axis)."""
-    import math
-    from ImoldWorkbench.objects import component
-    centres = component.pins(tail)
-    local, left, right = [], [], []
-    for net in nets:
-        mine = [p for p in net.Pins if p in centres]
-        other = [p for p in net.Pins if p not in centres]
-        if not mine or not other:
-            local.append(net)        # short links between parts: laid first, out of the way
-            continue
-        k = int(mine[0].split(".", 1)[1])
-        comp, _num = component.find_pin(net.Document, other[0])
-        (cx, cy), (px, py) = centres[mine[0]], component.pins(comp)[other[0]]
-        heading = math.degrees(math.atan2(py - cy, px - cx))
-        (left if heading > 90.0 else right).append((k, net))
-    return local + [n for _k, n in sorted(left, key=lambda t: t[0])] + \
-        [n for _k, n in sorted(right, key=lambda t: -t[0])]
 
 
 def build(doc, gui_command=None):
@@ -124,7 +99,7 @@ def build(doc, gui_command=None):
             moves[ref] = imold.suggest_placement(comps[ref], radius=15.0)
     doc.recompute()
     routed = {}
-    nets = escape_order(nets_of(setup), comps[FFC])
+    nets = imold.routing_order(nets_of(setup))
     for net in nets:
         routed[net.NetName] = [t.Label for t in imold.route_net(net, width=TRACE_WIDTH)]
     doc.recompute()

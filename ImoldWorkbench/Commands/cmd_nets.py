@@ -74,7 +74,8 @@ class RouteNets:
         return {"Pixmap": icon_path("RouteNets"), "MenuText": "Route nets",
                 "ToolTip": "Route the unrouted connections of the selected nets (nothing "
                            "selected: every net of the setup) around high strain and other "
-                           "nets' copper; each route becomes an editable trace"}
+                           "nets' copper, links between parts first, then a connector's feeds "
+                           "from its ends inwards; each route becomes an editable trace"}
 
     def IsActive(self):
         doc = FreeCAD.ActiveDocument
@@ -86,18 +87,23 @@ class RouteNets:
         nets = _selected(object_types.NET)
         if not nets:
             nets = [o for o in doc.Objects if object_types.is_of_type(o, object_types.NET)]
-        lines = ["import ImoldWorkbench.api as imold", "_routed = []"]
-        lines += ["_routed += imold.route_net(App.ActiveDocument.getObject(%r))" % n.Name
-                  for n in nets]
-        lines.append("App.ActiveDocument.recompute()")
+        lines = ["import ImoldWorkbench.api as imold",
+                 "_routed, _unroutable = imold.route_nets([%s])" % ", ".join(
+                     "App.ActiveDocument.getObject(%r)" % n.Name for n in nets),
+                 "App.ActiveDocument.recompute()"]
         if not run_or_report(doc, "Route nets", lines):
             return
         routed = console_value("_routed") or []
+        unroutable = console_value("_unroutable") or {}
         failing = [t.Label for t in routed if t.Status != "PASS"]
         text = "iMold: %d nets, %d traces routed" % (len(nets), len(routed))
         if failing:
             text += "; no route within the limits for %s (marked at its worst spot)" % \
                 ", ".join(failing)
+        if unroutable:
+            text += "; left unrouted: %s" % ", ".join(sorted(unroutable))
+            for name, why in sorted(unroutable.items()):
+                FreeCAD.Console.PrintWarning("iMold: net %s not routed: %s\n" % (name, why))
         FreeCAD.Console.PrintMessage(text + "\n")
         status(text)
 

@@ -80,11 +80,13 @@ _Keepout = Keepout      # the names of earlier versions
 @dataclass(frozen=True)
 class Obstacle:
     """Copper (or a keep-out) the route must clear: ``polygon`` (k,2) sheet mm (k >= 3 a
-    region, 2 a segment, 1 a point), ``clearance`` mm from the route's edge (None: the
-    route's clearance), ``name`` for messages."""
+    region, 2 a segment, 1 a point; with ``path`` an open polyline, e.g. a printed trace's
+    centre line), ``clearance`` mm from the route's edge (None: the route's clearance),
+    ``name`` for messages."""
     polygon: tuple
     clearance: float = None
     name: str = ""
+    path: bool = False
 
 
 @dataclass

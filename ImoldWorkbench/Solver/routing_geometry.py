@@ -62,19 +62,23 @@ def segment_distance(P, Q, A, B):
 
 class Keepout:
     """One obstacle prepared for distance queries: boundary segments a-b (j,2), radius r
-    (mm the centre line must keep), inflated bounding box lo, hi (2,)."""
+    (mm the centre line must keep), inflated bounding box lo, hi (2,). ``path``: polygon is
+    an open polyline (its segments, no interior)."""
 
-    def __init__(self, index, polygon, radius, name):
+    def __init__(self, index, polygon, radius, name, path=False):
         p = np.asarray(polygon, dtype=float).reshape(-1, 2)
         if len(p) == 0 or not np.all(np.isfinite(p)):
             raise RouteError(f"obstacle {index} needs finite (k,2) sheet points, got {p.shape}")
-        if len(p) > 2 and np.allclose(p[0], p[-1]):
+        if len(p) > 2 and np.allclose(p[0], p[-1]) and not path:
             p = p[:-1]                          # a closed ring given with its first point again
         self.index, self.poly, self.r = index, p, float(radius)
         self.label = f"obstacle {index}" + (f" ({name})" if name else "")
-        self.region = len(p) >= 3
-        self.a = p[:1] if len(p) == 2 else p                     # boundary segments a-b
-        self.b = np.roll(p, -1, axis=0) if self.region else p[-1:]
+        self.region = len(p) >= 3 and not path
+        if path and len(p) >= 2:
+            self.a, self.b = p[:-1], p[1:]
+        else:
+            self.a = p[:1] if len(p) == 2 else p                 # boundary segments a-b
+            self.b = np.roll(p, -1, axis=0) if self.region else p[-1:]
         self.lo, self.hi = p.min(axis=0) - self.r, p.max(axis=0) + self.r
 
     def contains(self, pts):
@@ -122,9 +126,9 @@ def keepouts(obstacles, width, clearance, obstacle_type):
     clearance) tuples or bare polygons; r = width/2 + (own clearance or ``clearance``)."""
     out = []
     for i, o in enumerate(obstacles):
-        name = ""
+        name, path = "", False
         if isinstance(o, obstacle_type):
-            poly, clr, name = o.polygon, o.clearance, o.name
+            poly, clr, name, path = o.polygon, o.clearance, o.name, o.path
         elif isinstance(o, tuple) and len(o) == 2 and np.ndim(o[1]) == 0:
             poly, clr = o
         else:
@@ -132,7 +136,7 @@ def keepouts(obstacles, width, clearance, obstacle_type):
         clr = clearance if clr is None else float(clr)
         if not (math.isfinite(clr) and clr >= 0):
             raise RouteError(f"obstacle {i} clearance must be a finite number >= 0 mm, got {clr}")
-        out.append(Keepout(i, poly, 0.5 * width + clr, name))
+        out.append(Keepout(i, poly, 0.5 * width + clr, name, path))
     return out
 
 

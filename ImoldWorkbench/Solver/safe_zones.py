@@ -401,7 +401,9 @@ def suggest_placement(fmap, footprint, x, y, rotations=(0, 90, 180, 270), radius
 @dataclass
 class PlacementItem:
     """One part for place_components: reference, footprint, wanted sheet position (mm) and
-    rotation (deg), the rotations it may take, its own PlacementLimits (None: the call's)."""
+    rotation (deg), the rotations it may take, its own PlacementLimits (None: the call's), and
+    ``slide`` (2,): a direction along which it may move freely (moving across it costs
+    SIDEWAYS times as much: a part fanned out from a connector keeps its place in the fan)."""
     ref: str
     footprint: object
     x: float
@@ -409,6 +411,55 @@ class PlacementItem:
     rotation: float = 0.0
     rotations: tuple = (0, 90, 180, 270)
     limits: object = None
+    slide: tuple = None
+
+
+SIDEWAYS = 4.0     # cost per mm moved across an item's slide direction, against 1 along it
+
+
+def _moved(c, it):
+    """Cost (k,) of moving item ``it`` from its wanted spot to candidates c (k,2) mm."""
+    d = c - (it.x, it.y)
+    if it.slide is None:
+        return np.hypot(d[:, 0], d[:, 1])
+    s = np.asarray(it.slide, dtype=float)
+    s = s / max(float(np.hypot(*s)), 1e-12)
+    along = d @ s
+    return np.hypot(along, SIDEWAYS * (d[:, 0] * s[1] - d[:, 1] * s[0]))
+
+
+def _cheapest_clear(c, cost, court, boxes, count, chunk=512):
+    """(ids, n): up to ``count`` candidate centres c (k,2), cheapest first, whose courtyard
+    (court (j,2) about the centre) has its bounding box clear of ``boxes`` [(lo, hi)]; n = how
+    many candidates were found clear (all of them when fewer than ``count``)."""
+    order = np.argsort(cost, kind="stable")
+    if not boxes:
+        return order[:count], len(order)
+    blo = np.array([b[0] for b in boxes]) + 1e-9
+    bhi = np.array([b[1] for b in boxes]) - 1e-9
+    cmin, cmax = court.min(axis=0), court.max(axis=0)
+    found = []
+    for k in range(0, len(order), chunk):
+        sub = order[k:k + chunk]
+        lo, hi = c[sub] + cmin, c[sub] + cmax
+        hit = np.all((lo[:, None] < bhi[None]) & (hi[:, None] > blo[None]), axis=2).any(axis=1)
+        found.append(sub[~hit])
+        if sum(len(f) for f in found) >= count:
+            break
+    ids = np.concatenate(found) if found else np.zeros(0, dtype=np.int64)
+    return ids[:count], len(ids)
+
+
+def _footprint_key(fp):
+    """Footprints equal in content share their zone maps (one per package, not per part)."""
+    key = getattr(fp, "_zone_key", None)
+    if key is None:
+        key = repr(fp.to_dict())
+        try:
+            fp._zone_key = key
+        except AttributeError:      # a frozen footprint: recomputed each time, still cheap
+            pass
+    return key
 
 
 def _pad_offset(fp, number):
@@ -416,7 +467,7 @@ def _pad_offset(fp, number):
 
 
 def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_checks=50,
-                     occupied=()):
+                     occupied=(), anchors=None, order=None, skip_unplaceable=False, maps=None):
     """Place several parts on passing spots without courtyard overlap, keeping nets short.
 
     ``items``: PlacementItem (or dicts with its fields). ``nets``: sequences of (ref, pad
@@ -427,19 +478,31 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
     spots whose courtyard's bounding box is clear of the placed courtyards' and of the
     ``occupied`` ones (polygons (k,2) sheet mm of parts that stay; exact for rectangles at
     multiples of 90 deg, conservative otherwise), confirmed by check_component.
-    Returns {ref: {x, y, rotation, moved_mm, check}}; raises NoPlacement naming the part.
+    ``anchors`` {ref: (x, y, rotation, footprint)}: parts that stay, whose pins count in the net
+    lengths. ``order``: the refs in the order to place them (default largest courtyard first).
+    Returns {ref: {x, y, rotation, moved_mm, check}}; raises NoPlacement naming the part, or
+    with ``skip_unplaceable`` leaves such a part at its wanted spot with ``check`` None.
+    ``maps``: a dict kept between calls to reuse the zone maps (one per package and rotation).
     """
     limits = limits or PlacementLimits()
     its = [i if isinstance(i, PlacementItem) else PlacementItem(**i) for i in items]
     by_ref = {i.ref: i for i in its}
-    order = sorted(range(len(its)), key=lambda k: -float(np.prod(np.ptp(
-        np.asarray(its[k].footprint.courtyard, dtype=float), axis=0))))
+    if order is None:
+        order = sorted(range(len(its)), key=lambda k: -float(np.prod(np.ptp(
+            np.asarray(its[k].footprint.courtyard, dtype=float), axis=0))))
+    else:
+        index = {i.ref: k for k, i in enumerate(its)}
+        order = [index[r] for r in order] + [k for k, i in enumerate(its) if i.ref not in order]
+    anchors = dict(anchors or {})
     placed = {}
     boxes = [(np.asarray(o, dtype=float).min(axis=0), np.asarray(o, dtype=float).max(axis=0))
              for o in occupied]
-    maps = {}
+    maps = {} if maps is None else maps
 
     def pin_pos(ref, number):
+        if ref in anchors and ref not in by_ref:
+            x, y, rot, fp = anchors[ref]
+            return _pad_offset(fp, number) @ rotation_matrix(rot).T + (x, y)
         if ref in placed:
             p = placed[ref]
             it = by_ref[ref]
@@ -453,32 +516,30 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
         links = []               # (own pad number, other pin position (2,))
         for net in nets:
             own = [str(p) for r, p in net if r == it.ref]
-            others = [(r, str(p)) for r, p in net if r != it.ref and r in by_ref]
+            others = [(r, str(p)) for r, p in net if r != it.ref and (r in by_ref or
+                                                                      r in anchors)]
             for p in own:
                 links.extend((p, pin_pos(r, q)) for r, q in others)
-        cand = []
+        cand, total = [], 0
         for rot in it.rotations:
             rot = float(rot)
             lim = it.limits or limits
-            fmaps = maps.setdefault((id(it.footprint), lim), {})
+            fmaps = maps.setdefault((_footprint_key(it.footprint), lim), {})
             m = _zone_map(fmap, it.footprint, rot, lim, fmaps,
                           half_turn_symmetric(it.footprint))
             ids = np.flatnonzero(m.passes)
             if not len(ids):
                 continue
             c = m.uv[ids]
-            court = np.asarray(it.footprint.courtyard, dtype=float) @ rotation_matrix(rot).T
-            lo, hi = c + court.min(axis=0), c + court.max(axis=0)
-            clear = np.ones(len(ids), dtype=bool)
-            for blo, bhi in boxes:
-                clear &= ~np.all((lo < bhi - 1e-9) & (hi > blo + 1e-9), axis=1)
-            ids, c = ids[clear], c[clear]
-            cost = np.hypot(c[:, 0] - it.x, c[:, 1] - it.y)
+            cost = _moved(c, it)
             Rm = rotation_matrix(rot)
             for p, q in links:
                 pp = c + _pad_offset(it.footprint, p) @ Rm.T
                 cost = cost + net_weight * np.hypot(pp[:, 0] - q[0], pp[:, 1] - q[1])
-            cand.extend(zip(cost, [rot] * len(ids), c[:, 0], c[:, 1]))
+            court = np.asarray(it.footprint.courtyard, dtype=float) @ Rm.T
+            clear, n_clear = _cheapest_clear(c, cost, court, boxes, max_checks)
+            total += n_clear
+            cand.extend(zip(cost[clear], [rot] * len(clear), c[clear, 0], c[clear, 1]))
         cand.sort(key=lambda t: t[0])
         done = False
         for cost, rot, u, v in cand[:max_checks]:
@@ -491,8 +552,11 @@ def place_components(fmap, items, limits=None, nets=(), net_weight=1.0, max_chec
                 boxes.append((poly.min(axis=0), poly.max(axis=0)))
                 done = True
                 break
-        if not done:
+        if not done and skip_unplaceable:
+            placed[it.ref] = {"x": float(it.x), "y": float(it.y), "rotation": float(it.rotation),
+                              "moved_mm": 0.0, "check": None}
+        elif not done:
             raise NoPlacement(f"no passing location clear of the placed parts for {it.ref} "
-                              f"({it.footprint.name}): {len(cand)} candidates, the "
+                              f"({it.footprint.name}): {total} candidates, the "
                               f"{min(len(cand), max_checks)} cheapest failed check_component")
     return placed

@@ -12,7 +12,7 @@ import json
 from ImoldWorkbench.app import component_shapes as shapes
 from ImoldWorkbench.app.footprint_library import close_matches
 from ImoldWorkbench.app.footprint_library import footprint as library_footprint
-from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.objects import object_types, read_scope
 from ImoldWorkbench.Solver.footprint import FootprintError, footprint_from_dict, place
 from ImoldWorkbench.Solver.placement import courtyards_overlap
 
@@ -95,7 +95,12 @@ def pin_polygon(component, pin):
 
 def pin_owners(doc):
     """{pin name: (component, pad number)} of every component of doc (a component without a
-    valid footprint has no pins)."""
+    valid footprint has no pins); memoised inside objects.read_scope.reading(doc) (do not
+    change the dict)."""
+    return read_scope.memo(doc, "pin_owners", lambda: _pin_owners(doc))
+
+
+def _pin_owners(doc):
     names = {}
     for c in all_components(doc):
         try:

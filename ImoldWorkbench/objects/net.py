@@ -25,7 +25,7 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.properties import add_properties
 from ImoldWorkbench.app.sketch_geometry import substrate_placement
 from ImoldWorkbench.app.units import to_mm
-from ImoldWorkbench.objects import component, object_types, report
+from ImoldWorkbench.objects import component, object_types, read_scope, report
 from ImoldWorkbench.objects.net_analysis import analyse_setup
 from ImoldWorkbench.objects.net_lookup import is_net, net_of_pin, nets_of  # noqa: F401 (API)
 from ImoldWorkbench.objects.proxy_base import ProxyBase
@@ -103,10 +103,14 @@ class Net(ProxyBase):
             component.link_pin_components(obj, obj.Pins)
 
     def execute(self, obj):
-        try:
-            self.update(obj)
-        finally:
-            report.request_refresh(obj.Document)
+        doc = obj.Document
+        report.request_refresh(doc)
+        if getattr(doc, "Recomputing", False):
+            # inside a document recompute: the traces and parts of every net are not all done
+            # yet, and after_recompute (called once the recompute ends) analyses the copper
+            # once for all nets; computing here too would analyse it once per net
+            return
+        self.update(obj)
 
     def after_recompute(self, obj):
         """Called when the document's recompute has finished (objects/report): a short or an
@@ -133,6 +137,10 @@ class Net(ProxyBase):
         """This net's entry of the setup's copper analysis (dict), without document changes."""
         if not is_forming_setup(obj.Setup):
             raise ValueError("net '%s' has no forming setup (deleted?)" % obj.NetName)
+        with read_scope.reading(obj.Document):
+            return self._compute(obj)
+
+    def _compute(self, obj):
         owners = component.pin_owners(obj.Document)
         for p in obj.Pins:
             # find_pin only for a pin that is not there: it names the close matches

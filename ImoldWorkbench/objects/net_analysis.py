@@ -15,7 +15,7 @@ import hashlib
 import numpy as np
 
 from ImoldWorkbench.app.units import to_mm
-from ImoldWorkbench.objects import component
+from ImoldWorkbench.objects import component, read_scope
 from ImoldWorkbench.objects.net_lookup import net_tables, nets_of
 
 _LAST = {}          # setup name -> (key, result)
@@ -88,10 +88,35 @@ def _ratsnest(islands, centres):
     return out
 
 
+def _centres(pins):
+    return {p: np.mean(poly[:-1] if np.allclose(poly[0], poly[-1]) else poly, axis=0)
+            for p, (poly, _n) in pins.items()}
+
+
+def unrouted_connections(net):
+    """The connections ``net`` still misses, [(pin a, pin b, (2,), (2,))] (its ratsnest), from
+    its own copper only (the pads of its pins and its traces): what route_net routes. Cheaper
+    than analyse_setup, which also measures every other net's copper for shorts."""
+    from ImoldWorkbench.Solver.nets import analyse_nets
+    with read_scope.reading(net.Document):
+        _nets, pins, traces, _resist, _labels, _skipped = _copper(net.Setup)
+    pins = {p: v for p, v in pins.items() if p in set(net.Pins)}
+    traces = {t: v for t, v in traces.items() if v[2] == net.NetName}
+    rep = analyse_nets(pins, traces, 0.0, nets={net.NetName: list(net.Pins)})
+    return _ratsnest(rep.nets[net.NetName].islands, _centres(pins))
+
+
 def analyse_setup(setup):
     """{net name: {open, islands (count), unrouted [(pin a, pin b, (2,), (2,))], shorts [str],
     dangling [str], traces [trace labels], resistance_ohm, pair_resistances {"a - b": ohm},
-    skipped [trace labels]}} for every Net on ``setup``."""
+    skipped [trace labels]}} for every Net on ``setup``; memoised inside objects.read_scope.
+    reading(setup.Document)."""
+    doc = setup.Document
+    with read_scope.reading(doc):
+        return read_scope.memo(doc, ("analyse_setup", setup.Name), lambda: _analyse(setup))
+
+
+def _analyse(setup):
     from ImoldWorkbench.Solver.nets import analyse_nets
     nets, pins, traces, resist, labels, skipped = _copper(setup)
     clearance = max([to_mm(n.Clearance) for n in nets] or [0.0])
@@ -101,8 +126,7 @@ def analyse_setup(setup):
         return last[1]
     intended = {n.NetName: list(n.Pins) for n in nets}
     rep = analyse_nets(pins, traces, clearance, nets=intended, resistances=resist)
-    centres = {p: np.mean(poly[:-1] if np.allclose(poly[0], poly[-1]) else poly, axis=0)
-               for p, (poly, _n) in pins.items()}
+    centres = _centres(pins)
     out = {"_doc": setup.Document.Name}
     for n in nets:
         r = rep.nets[n.NetName]

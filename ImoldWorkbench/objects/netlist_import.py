@@ -32,9 +32,9 @@ from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
 from ImoldWorkbench.Solver.footprint import rotation_matrix
 from ImoldWorkbench.Solver.kicad_footprint import read_kicad_footprint
 from ImoldWorkbench.Solver.kicad_netlist import load_kicad_netlist
-from ImoldWorkbench.Solver.safe_zones import NoPlacement, suggest_placement
 
 ROTATIONS = (0, 90, 180, 270)
+NET_WEIGHT = 0.25   # per mm of net length, against 1 per mm moved from the wanted spot
 
 
 def _from_dirs(comp, dirs):
@@ -115,45 +115,100 @@ def _escape_zones(fp, x, y, rotation):
     return out
 
 
-def _place_new(fmap, netlist, fps, new_refs, fixed):
+def _has_pad(fp, number):
+    try:
+        fp.pad(number)
+        return True
+    except KeyError:
+        return False
+
+
+def _pin_xy(fp, number, x, y, rot):
+    return np.asarray(fp.pad(number).position, dtype=float) @ rotation_matrix(rot).T + (x, y)
+
+
+def _fan_out(fmap, nets, fps, new_refs, fixed):
+    """{ref: (x, y)} wanted spots of the new parts fed from a placed connector row (a part with
+    elongated pads, see Solver.fanout), in the order of the contacts they reach."""
+    from ImoldWorkbench.objects.routing import ESCAPE_MM, row_contacts
+    from ImoldWorkbench.Solver.fanout import FedPart, fan_out_targets, row_frame
+    towards = fmap.uv.mean(axis=0)
+    out = {}
+    for cref, (x, y, rot, cfp) in fixed.items():
+        row = row_contacts(cfp, x, y, rot)
+        if not row:
+            continue
+        contacts = np.array([_pin_xy(cfp, n, x, y, rot) for n in row])
+        origin, axis, _inward = row_frame(contacts, towards)
+        fed = {}
+        for n in nets:
+            mine = [p for r, p in n if r == cref and p in row]
+            for r, _p in n:
+                if r in new_refs and r not in out and mine:
+                    fed.setdefault(r, []).extend(
+                        float(np.dot(_pin_xy(cfp, p, x, y, rot) - origin, axis)) for p in mine)
+        parts = []
+        for r, along in fed.items():
+            ext = np.ptp(np.asarray(fps[r].courtyard, dtype=float), axis=0)
+            parts.append(FedPart(r, tuple(along), float(ext.max()), float(ext.min())))
+        out.update(fan_out_targets(contacts, towards, parts, ESCAPE_MM + 1.0))
+    return out
+
+
+def _near(ref, nets, fixed, default):
+    """The mean (2,) of the placed neighbours' pins of ``ref`` (``default`` without any)."""
+    near = [_pin_xy(fixed[r][3], p, *fixed[r][:3]) for n in nets if any(r == ref for r, _p in n)
+            for r, p in n if r != ref and r in fixed]
+    return np.mean(near, axis=0) if near else np.asarray(default, dtype=float)
+
+
+def _place_new(fmap, netlist, fps, new_refs, fixed, material=None):
     """{ref: (x, y, rotation, placed?)} for the new parts; ``fixed`` {ref: (x, y, rotation,
-    footprint)} are the parts already in the document."""
-    centre = fmap.uv.mean(axis=0)
-    placed = dict(fixed)
+    footprint)} are the parts already in the document; each part is checked against the
+    limits a new Component of its package gets (``material``: the setup's material record).
+    Connector rows first; then, in placement order, each part from its fan-out spot (parts fed
+    from a placed row) or the mean of its placed neighbours' pins."""
+    from ImoldWorkbench.app.component_shapes import limit_defaults, limits_from_values
+    from ImoldWorkbench.objects.routing import row_contacts
+    from ImoldWorkbench.Solver.safe_zones import PlacementItem, place_components
+    every = dict(fixed)
+    every.update({r: (0.0, 0.0, 0.0, fps[r]) for r in new_refs})
+    nets = [[(r, p) for r, p in n.nodes if r in every and _has_pad(every[r][3], p)]
+            for n in netlist.nets]
+    nets = [n for n in nets if len(n) > 1]
     occupied = [np.asarray(fp.courtyard, dtype=float) @ rotation_matrix(r).T + (x, y)
                 for x, y, r, fp in fixed.values()]
-    maps = {}
-    out = {}
-    pins_of = {}
-    for n in netlist.nets:
-        for r, p in n.nodes:
-            pins_of.setdefault(r, []).extend((q, pq) for q, pq in n.nodes if q != r)
-    for ref in list(placed):
-        x, y, r, fp = placed[ref]
+    for x, y, r, fp in fixed.values():
         occupied.extend(_escape_zones(fp, x, y, r))
-    for ref in _placement_order(netlist, new_refs):
+    fixed, out, maps = dict(fixed), {}, {}
+    centre = fmap.uv.mean(axis=0)
+
+    def place(ref, xy, slide):
         fp = fps[ref]
-        near = []
-        for q, pq in pins_of.get(ref, []):
-            if q in placed:
-                x, y, r, qfp = placed[q]
-                try:
-                    off = np.asarray(qfp.pad(pq).position, dtype=float)
-                except KeyError:
-                    off = np.zeros(2)
-                near.append(off @ rotation_matrix(r).T + (x, y))
-        want = np.mean(near, axis=0) if near else centre
-        try:
-            x, y, rot, _d = suggest_placement(fmap, fp, want[0], want[1], rotations=ROTATIONS,
-                                              occupied=occupied,
-                                              maps=maps.setdefault(fp.name, {}))
-            ok = True
-        except NoPlacement:
-            x, y, rot, ok = float(want[0]), float(want[1]), 0.0, False
-        placed[ref] = (x, y, rot, fp)
+        item = PlacementItem(ref, fp, float(xy[0]), float(xy[1]), rotations=ROTATIONS,
+                             slide=slide, limits=limits_from_values(limit_defaults(material,
+                                                                                   fp)))
+        g = place_components(fmap, [item], nets=nets, net_weight=NET_WEIGHT,
+                             occupied=occupied, anchors=fixed, skip_unplaceable=True,
+                             maps=maps)[ref]
+        x, y, rot = g["x"], g["y"], g["rotation"]
+        out[ref] = (x, y, rot, g["check"] is not None)
+        fixed[ref] = (x, y, rot, fp)
         occupied.append(np.asarray(fp.courtyard, dtype=float) @ rotation_matrix(rot).T + (x, y))
         occupied.extend(_escape_zones(fp, x, y, rot))
-        out[ref] = (x, y, rot, ok)
+
+    order = _placement_order(netlist, new_refs)
+    rows = [r for r in order if row_contacts(fps[r], 0.0, 0.0, 0.0)]
+    for ref in rows:
+        place(ref, _near(ref, nets, fixed, centre), None)
+    rest = [r for r in order if r not in out]
+    fan = _fan_out(fmap, nets, fps, set(rest), fixed)
+    for ref in rest:
+        if ref in fan:
+            x, y, dx, dy = fan[ref]
+            place(ref, (x, y), (dx, dy))
+        else:
+            place(ref, _near(ref, nets, fixed, centre), None)
     return out
 
 
@@ -185,7 +240,8 @@ def import_kicad_netlist(setup, path, footprint_dirs=(), clearance=net.DEFAULT_C
     new_refs = [c.ref for c in netlist.components if c.ref not in existing]
     fixed = {r: (float(c.X.Value), float(c.Y.Value), float(c.Rotation.Value),
                  component.footprint_of(c)) for r, c in existing.items()}
-    spots = _place_new(fmap, netlist, fps, new_refs, fixed)
+    spots = _place_new(fmap, netlist, fps, new_refs, fixed,
+                       component.material_record(setup))
     created, updated, names = [], [], []
     with all_or_nothing(doc, "Import KiCad netlist"):
         for c in netlist.components:

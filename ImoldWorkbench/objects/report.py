@@ -10,7 +10,7 @@ class.
 
 from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.properties import add_properties
-from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.objects import object_types, read_scope
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 
 FreeCAD = ensure_freecad()
@@ -99,15 +99,17 @@ class _ReportRefresher:
         if doc.Name not in self.pending:
             return
         self.pending.discard(doc.Name)
-        for o in doc.Objects:
-            # results that depend on objects they do not link (a net on every copper of its
-            # sheet) are brought up to date now that everything else has recomputed
-            hook = getattr(getattr(o, "Proxy", None), "after_recompute", None)
-            if callable(hook):
-                try:
-                    hook(o)
-                except Exception as exc:
-                    FreeCAD.Console.PrintWarning("iMold: %s not refreshed: %s\n" % (o.Label, exc))
+        with read_scope.reading(doc):      # the hooks write results only: one analysis for all
+            for o in doc.Objects:
+                # results that depend on objects they do not link (a net on every copper of its
+                # sheet) are brought up to date now that everything else has recomputed
+                hook = getattr(getattr(o, "Proxy", None), "after_recompute", None)
+                if callable(hook):
+                    try:
+                        hook(o)
+                    except Exception as exc:
+                        FreeCAD.Console.PrintWarning("iMold: %s not refreshed: %s\n"
+                                                     % (o.Label, exc))
         try:
             refresh_report(doc)
         except Exception as exc:  # the sheet is a view of the results: never fail over it

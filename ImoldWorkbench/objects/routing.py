@@ -21,10 +21,10 @@ import numpy as np
 from ImoldWorkbench.app.doc_edit import all_or_nothing
 from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.units import to_mm
-from ImoldWorkbench.objects import component
+from ImoldWorkbench.objects import component, read_scope
 from ImoldWorkbench.objects.net import DEFAULT_CLEARANCE_MM, add_trace
 from ImoldWorkbench.objects.net_lookup import is_net, net_of_pin, net_tables, trace_net
-from ImoldWorkbench.objects.net_analysis import analyse_setup
+from ImoldWorkbench.objects.net_analysis import unrouted_connections
 from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
 from ImoldWorkbench.objects.trace import (TRACE_PARAMETERS, is_trace, make_trace_2d,
                                           sheet_polyline)
@@ -58,6 +58,26 @@ def escape_segments(fp, x, y, rotation, length=ESCAPE_MM):
         out += [(pad.number, c + s * half * d, c + s * (half + length) * d, min(w, h))
                 for s in (1.0, -1.0)]
     return out
+
+
+MIN_ROW = 4            # elongated pads that make a part a connector row (an FFC tail, a header)
+
+
+def row_contacts(fp, x, y, rotation):
+    """The pad numbers of fp's connector row (its elongated pads, see escape_segments) in
+    order along the row, for fp placed at (x, y, rotation deg); [] when it has fewer than
+    MIN_ROW of them (a part, not a connector)."""
+    from ImoldWorkbench.Solver.footprint import rotation_matrix
+    numbers = sorted({n for n, _a, _b, _w in escape_segments(fp, x, y, rotation)})
+    if len(numbers) < MIN_ROW:
+        return []
+    R = rotation_matrix(rotation)
+    pos = np.array([fp.pad(n).position for n in numbers], dtype=float) @ R.T
+    axis = np.linalg.svd(pos - pos.mean(axis=0))[2][0]       # the row's direction
+    if axis[0] < -1e-9 or (abs(axis[0]) <= 1e-9 and axis[1] < 0):
+        axis = -axis
+    along = pos @ axis
+    return [numbers[i] for i in np.argsort(along, kind="stable")]
 
 
 def _escape_stubs(comp, routed_pins, ends, keep):
@@ -116,9 +136,8 @@ def _obstacles(setup, net_name, pins_here, comps_here, clearance, width, ends=No
             continue                        # a broken trace: it reports its own error
         if closed:
             pts = np.vstack([pts, pts[:1]])
-        c = clearance + 0.5 * to_mm(t.Width)
-        obs.extend(Obstacle((tuple(a), tuple(b)), c, "trace " + t.Label)
-                   for a, b in zip(pts[:-1], pts[1:]))
+        obs.append(Obstacle(tuple(map(tuple, pts)), clearance + 0.5 * to_mm(t.Width),
+                            "trace " + t.Label, path=True))
     return obs
 
 
@@ -126,9 +145,14 @@ def plan_route(setup, pin_a, pin_b, width=DEFAULT_WIDTH_MM, clearance=None, ink=
                levels=4):
     """Solver RouteResult between two pins, without changing the document; also the net name
     (or None). ValueError (RouteError) naming the problem."""
-    from ImoldWorkbench.Solver.routing import route as solver_route
     if not is_forming_setup(setup):
         raise ValueError("route needs a FormingSetup, got %r" % (getattr(setup, "Label", setup),))
+    with read_scope.reading(setup.Document):
+        return _plan_route(setup, pin_a, pin_b, width, clearance, ink, levels)
+
+
+def _plan_route(setup, pin_a, pin_b, width, clearance, ink, levels):
+    from ImoldWorkbench.Solver.routing import route as solver_route
     doc = setup.Document
     if pin_a == pin_b:
         raise ValueError("route from pin %s to itself" % pin_a)
@@ -207,7 +231,7 @@ def route_net(net, width=DEFAULT_WIDTH_MM, clearance=None, name="Route", **prope
     setup = net.Setup
     if not is_forming_setup(setup):
         raise ValueError("net '%s' has no forming setup" % net.NetName)
-    todo = analyse_setup(setup)[net.NetName]["unrouted"]
+    todo = unrouted_connections(net)
     ink = properties.get("Ink", properties.get("ink"))
     made = []
     with all_or_nothing(setup.Document, "Route net %s" % net.NetName):

@@ -93,9 +93,10 @@ def body(r):
     r["suggest_two"] = {"status": {ref: comps[ref].Status for ref in ("D2", "TH1")},
                         "status_bar": status_bar(), "dialogs": dialogs()}
 
-    # --- Route nets, in the order the feeds leave the FFC tail (all nets selected)
+    # --- Route nets (all nets selected, in document order: the command routes them in the
+    # order their feeds leave the FFC tail)
     FreeCADGui.Selection.clearSelection()
-    for n in ime_panel.escape_order(kinds(doc, "Net"), comps[ime_panel.FFC]):
+    for n in kinds(doc, "Net"):
         FreeCADGui.Selection.addSelection(n)
     undo2 = len(doc.UndoNames)
     names2 = sorted(o.Name for o in doc.Objects)

@@ -1,0 +1,76 @@
+"""The order in which to route several nets of one sheet, and routing them in that order.
+
+One printed layer cannot cross traces, and every route avoids the copper routed before it, so
+the order decides what still fits. The contacts of a connector row (a part with MIN_ROW or more
+elongated pads, objects/routing.row_contacts: an FFC tail) can only be left along their long
+axis, so a feed routed across a contact not yet routed walls it in. Order: first the nets that
+do not reach a connector row (short links between parts, out of the way); then per row the
+feeds heading towards its first contact's side (judged from the contact towards the net's
+first other pin), from that end of the row inwards; then the feeds heading the other way, from
+the far end inwards. So each feed runs outside the ones routed after it.
+"""
+
+import numpy as np
+
+from ImoldWorkbench.objects import component
+
+
+def _row_pins(doc):
+    """{pin name: (row key, index along the row, contact (2,), axis (2,))} of the connector
+    rows of doc's components."""
+    from ImoldWorkbench.objects.routing import row_contacts
+    out = {}
+    for comp in component.all_components(doc):
+        try:
+            fp = component.footprint_of(comp)
+        except ValueError:
+            continue
+        row = row_contacts(fp, comp.X.Value, comp.Y.Value, comp.Rotation.Value)
+        if not row:
+            continue
+        centres = component.pins(comp)
+        names = ["%s.%s" % (comp.Reference, n) for n in row]
+        axis = np.subtract(centres[names[-1]], centres[names[0]])
+        axis = axis / max(float(np.hypot(*axis)), 1e-12)
+        for i, name in enumerate(names):
+            out[name] = (comp.Name, i, np.asarray(centres[name], dtype=float), axis)
+    return out
+
+
+def routing_order(nets):
+    """The nets (Net objects of one document) in the order to route them (module docstring)."""
+    nets = list(nets)
+    if not nets:
+        return []
+    doc = nets[0].Document
+    rows = _row_pins(doc)
+    owners = component.pin_owners(doc)
+    local, first, last = [], [], []
+    for k, net in enumerate(nets):
+        mine = [p for p in net.Pins if p in rows]
+        other = [p for p in net.Pins if p not in rows and p in owners]
+        if not mine or not other:
+            local.append(net)
+            continue
+        key, index, contact, axis = rows[mine[0]]
+        comp, _num = owners[other[0]]
+        towards = np.asarray(component.pins(comp)[other[0]], dtype=float)
+        side = first if float(np.dot(towards - contact, axis)) < 0 else last
+        side.append(((key, index, k), net))
+    return local + [n for _k, n in sorted(first, key=lambda t: t[0])] + \
+        [n for _k, n in sorted(last, key=lambda t: (t[0][0], -t[0][1], t[0][2]))]
+
+
+def route_nets(nets, width=None, clearance=None, name="Route", **properties):
+    """Route the unrouted connections of ``nets`` one net after another in routing_order (each
+    net all or nothing, objects/routing.route_net). A net that cannot be routed is left
+    unrouted and the others go on. Returns (new Traces, {net name: why it failed})."""
+    from ImoldWorkbench.objects.routing import DEFAULT_WIDTH_MM, route_net
+    made, failed = [], {}
+    for net in routing_order(nets):
+        try:
+            made += route_net(net, DEFAULT_WIDTH_MM if width is None else width, clearance,
+                              name, **properties)
+        except ValueError as exc:
+            failed[net.NetName] = str(exc)
+    return made, failed
