@@ -40,8 +40,8 @@ LAYOUT = {
     "J1": ((0.0, -55.0, 0.0), 0.0, False),
     "D3": ((66.0, 0.0, 2.0), 90.0, False),
 }
-FFC = "J1"   # the connector tail; its feeds are routed in api.routing_order, the parts sit in the
-#             order of their contacts
+FFC = "J1"   # the connector tail; its feeds are routed in api.routing_order, the parts sit
+#             in the order of their contacts
 WALL_PART = "D3"
 
 

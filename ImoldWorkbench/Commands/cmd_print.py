@@ -1,7 +1,7 @@
 """GUI commands for printing: "New print layer" and "Export manufacturing files...".
 
 "New print layer" runs api.make_print_layer on the selected (or the only) forming setup with
-results, and the recompute that fills its six process-layer children, through
+results, and the recompute that fills its seven process-layer children, through
 FreeCADGui.doCommand in one transaction (one Undo step "New print layer", nothing left behind
 on error). "Export manufacturing files..." asks for a folder and runs api.export there through
 doCommand without a transaction: export does not change the document (no recompute, no save),
@@ -64,7 +64,8 @@ class NewPrintLayer:
     def GetResources(self):
         return {"Pixmap": icon_path("PrintLayer"), "MenuText": "New print layer",
                 "ToolTip": "Create the print layers of the selected forming setup (conductor, "
-                           "dielectric crossovers, conductive and structural adhesive, outline, "
+                           "dielectric crossovers, their conductor bridges, conductive and "
+                           "structural adhesive, outline, "
                            "fiducials), shown on its flat substrate; each layer hides on its own"}
 
     def IsActive(self):

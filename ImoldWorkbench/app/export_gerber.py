@@ -31,6 +31,7 @@ from ImoldWorkbench.app.print_geometry import LAYER_NAMES
 FILE_FUNCTION = {
     "conductor": "Copper,L1,Top",
     "dielectric": "Other,Dielectric",
+    "bridges": "Other,Conductor-bridges",
     "conductive_adhesive": "Paste,Top",
     "structural_adhesive": "Glue,Top",
     "outline": "Profile,NP",
@@ -39,6 +40,7 @@ FILE_FUNCTION = {
 APER_FUNCTION = {
     "conductor": "Conductor",
     "dielectric": "Material",
+    "bridges": "Conductor",
     "conductive_adhesive": "Material",
     "structural_adhesive": "Material",
     "outline": "Profile",

@@ -23,6 +23,12 @@ for each name of ``LAYER_NAMES``:
 * "dielectric": a crossover patch wherever the centre lines of two traces of different nets
   cross: the overlap of the two traces' copper, grown by ``CROSSOVER_MARGIN`` (0.5 mm, round),
   so the insulating print reaches that far past both traces' edges around the crossing.
+* "bridges": the second conductor pass, printed over the dielectric. At each crossing one of
+  the two traces (the narrower; of equal widths the later one) is the bridge: the conductor
+  layer (the first pass) leaves out its copper inside the patch, and this layer holds that
+  piece, reaching ``BRIDGE_OVERLAP`` (0.5 mm) past the patch's edge onto the trace's own
+  first-pass copper so the two passes join. So the first pass never joins two nets at a
+  crossing, and conductor + bridges together are every trace's full copper.
 * "conductive_adhesive", "structural_adhesive": the dots as discs (merged where they touch).
 * "outline": the sheet outline (one polygon, no holes; exporters draw it as a line).
 * "fiducials": registration marks, each a FIDUCIAL_DIAMETER (1 mm) disc printed with the
@@ -41,10 +47,12 @@ import math
 
 import numpy as np
 
-LAYER_NAMES = ("conductor", "dielectric", "conductive_adhesive", "structural_adhesive",
-               "outline", "fiducials")
+LAYER_NAMES = ("conductor", "dielectric", "bridges", "conductive_adhesive",
+               "structural_adhesive", "outline", "fiducials")
+PRINTED = LAYER_NAMES[:5]        # the layers of print (the outline and the marks excepted)
 ARC_TOLERANCE = 0.005            # mm: largest chord error of a buffered arc
 CROSSOVER_MARGIN = 0.5           # mm: dielectric reach beyond the crossing copper
+BRIDGE_OVERLAP = 0.5             # mm: a bridge's reach onto its trace's first-pass copper
 FIDUCIAL_DIAMETER = 1.0          # mm: the printed disc
 FIDUCIAL_CLEAR_DIAMETER = 3.0    # mm: the clear ring's outer diameter
 FIDUCIAL_INSET = 5.0             # mm: default fiducials' inset from the outline's corners
@@ -54,6 +62,8 @@ FIDUCIAL_INSET = 5.0             # mm: default fiducials' inset from the outline
 LAYER_STYLE = {
     "conductor": {"title": "Conductor (silver ink)", "rgb": (0.80, 0.45, 0.10), "aci": 30},
     "dielectric": {"title": "Dielectric crossovers", "rgb": (0.15, 0.45, 0.85), "aci": 5},
+    "bridges": {"title": "Conductor bridges (2nd silver pass)", "rgb": (0.55, 0.30, 0.05),
+                "aci": 32},
     "conductive_adhesive": {"title": "Conductive adhesive", "rgb": (0.10, 0.60, 0.25),
                             "aci": 3},
     "structural_adhesive": {"title": "Structural adhesive", "rgb": (0.55, 0.25, 0.65),
@@ -232,7 +242,7 @@ class PrintLayers:
 
     def is_empty(self):
         """True when the design prints nothing but the outline and the fiducials."""
-        return not any(self.layers[n] for n in LAYER_NAMES[:4])
+        return not any(self.layers[n] for n in PRINTED)
 
     def summary(self):
         """{name: {"polygons", "holes", "area_mm2", "bounds"}} (JSON-safe)."""
@@ -306,7 +316,7 @@ def build_print_layers(traces=(), pads=(), conductive_dots=(), structural_dots=(
                          % (crossover_margin,))
 
     # traces: validated centre lines and their copper
-    lines, copper, nets, names = [], [], [], []
+    lines, copper, nets, names, widths = [], [], [], [], []
     for k, t in enumerate(traces):
         name = str(t.get("name") or "trace %d" % (k + 1))
         what = "trace %r" % name
@@ -320,13 +330,15 @@ def build_print_layers(traces=(), pads=(), conductive_dots=(), structural_dots=(
         copper.append(line.buffer(r, quad_segments(r)))
         nets.append(t.get("net"))
         names.append(name)
+        widths.append(width)
     pad_polys = []
     for k, p in enumerate(pads):
         name = str(p.get("name") or "pad %d" % (k + 1))
         pad_polys.append(_polygon(p.get("polygon"), "pad %r" % name))
 
-    # crossings of different nets -> dielectric patches; touching copper without a crossing
-    patches, crossings = [], []
+    # crossings of different nets -> dielectric patches and a bridge over each; touching
+    # copper without a crossing is a short
+    patches, crossings, cut = [], [], {}
     boxes = [c.bounds for c in copper]
     for i, j in _bbox_pairs(boxes):
         if nets[i] is not None and nets[i] == nets[j]:
@@ -338,14 +350,16 @@ def build_print_layers(traces=(), pads=(), conductive_dots=(), structural_dots=(
             continue
         if pts:
             overlap = copper[i].intersection(copper[j])
+            bridge = j if widths[j] <= widths[i] else i
             for x, y in pts:
                 crossings.append({"traces": [names[i], names[j]], "nets": [nets[i], nets[j]],
-                                  "point": [float(x), float(y)]})
+                                  "point": [float(x), float(y)], "bridge": names[bridge]})
             if margin > 0:
                 patch = overlap.buffer(margin, quad_segments(margin))
             else:
                 patch = overlap
             patches.append(patch)
+            cut.setdefault(bridge, []).append(patch)
         elif copper[i].intersects(copper[j]):
             warnings.append("traces %r (net %s) and %r (net %s) touch without crossing: a short"
                             % (names[i], nets[i], names[j], nets[j]))
@@ -383,9 +397,16 @@ def build_print_layers(traces=(), pads=(), conductive_dots=(), structural_dots=(
     fid_discs = [_disc(x, y, fdia) for x, y in fid]
 
     union = ops.unary_union
+    first, bridges = list(copper), []
+    for k, under in cut.items():
+        region = union(under)
+        first[k] = copper[k].difference(region)
+        bridges.append(copper[k].intersection(
+            region.buffer(BRIDGE_OVERLAP, quad_segments(BRIDGE_OVERLAP))))
     geoms = {
-        "conductor": union(copper + pad_polys) if copper or pad_polys else None,
+        "conductor": union(first + pad_polys) if first or pad_polys else None,
         "dielectric": union(patches) if patches else None,
+        "bridges": union(bridges) if bridges else None,
         "conductive_adhesive": union(cdiscs) if cdiscs else None,
         "structural_adhesive": union(sdiscs) if sdiscs else None,
         "outline": outline_poly,
@@ -398,12 +419,12 @@ def build_print_layers(traces=(), pads=(), conductive_dots=(), structural_dots=(
         if not outline_poly.contains(disc):
             warnings.append("fiducial at (%.3f, %.3f) is not inside the sheet outline" % (x, y))
         clear = geometry.Point(x, y).buffer(0.5 * cdia, quad_segments(0.5 * cdia))
-        for name in LAYER_NAMES[:4]:
+        for name in PRINTED:
             g = geoms[name]
             if g is not None and g.intersects(clear):
                 warnings.append("the %s layer enters the %g mm clear zone of the fiducial at "
                                 "(%.3f, %.3f)" % (name, cdia, x, y))
-    for name in LAYER_NAMES[:4]:
+    for name in PRINTED:
         g = geoms[name]
         if g is not None and not outline_poly.buffer(1e-9).contains(g):
             warnings.append("the %s layer reaches outside the sheet outline" % name)

@@ -2,9 +2,9 @@
 setup, as Part faces in sheet coordinates (mm), shown on the SubstrateMesh.
 
 One PrintLayer per setup, owning one Part::Feature child per process layer of
-app.print_geometry.LAYER_NAMES (conductor, dielectric, conductive_adhesive,
+app.print_geometry.LAYER_NAMES (conductor, dielectric, bridges, conductive_adhesive,
 structural_adhesive, outline, fiducials), listed in ``LayerObjects``. Why children rather than
-six FeaturePython objects: the layers are one computation (the dielectric patches and the
+seven FeaturePython objects: the layers are one computation (the dielectric patches and the
 fiducials' clear zones depend on all the copper), so one proxy builds them once, while each
 child is still its own object a user hides, shows, selects or exports alone (``Visibility``,
 saved in the file); the layer colours come from print_geometry.LAYER_STYLE.
@@ -16,7 +16,7 @@ when the document's recompute has finished (``after_recompute``, called by objec
 observer, as objects/net.py does); a signature of the printed inputs skips needless rebuilds.
 The same hook refreshes the strain annotations (objects/print_layer_annotations).
 
-Results: ConductorArea, DielectricArea, ConductiveAdhesiveArea, StructuralAdhesiveArea (mm^2),
+Results: ConductorArea, DielectricArea, BridgeArea, ConductiveAdhesiveArea, StructuralAdhesiveArea (mm^2),
 Crossings, ConductiveDotCount, StructuralDotCount, LayerSummary (JSON of
 PrintLayers.summary()), Warnings, Status (OK, WARN: warnings, ERROR: no layers, reasons in
 Warnings). ``Fiducials`` (VectorList, sheet mm; FiducialsMode "Corners": the four corners inset
@@ -62,6 +62,8 @@ RESULTS = [
     ("App::PropertyStringList", "Warnings", "What the print shop should know"),
     ("App::PropertyFloat", "ConductorArea", "Conductor layer area, mm^2"),
     ("App::PropertyFloat", "DielectricArea", "Dielectric crossover area, mm^2"),
+    ("App::PropertyFloat", "BridgeArea", "Conductor bridge area (2nd pass over the "
+     "dielectric), mm^2"),
     ("App::PropertyFloat", "ConductiveAdhesiveArea", "Conductive adhesive area, mm^2"),
     ("App::PropertyFloat", "StructuralAdhesiveArea", "Structural adhesive area, mm^2"),
     ("App::PropertyInteger", "Crossings", "Crossings of traces of different nets"),
@@ -71,6 +73,7 @@ RESULTS = [
     ("App::PropertyLinkList", "Annotations", "The strain annotations (App::Annotation)"),
 ]
 AREA_PROPERTY = {"conductor": "ConductorArea", "dielectric": "DielectricArea",
+                 "bridges": "BridgeArea",
                  "conductive_adhesive": "ConductiveAdhesiveArea",
                  "structural_adhesive": "StructuralAdhesiveArea"}
 
@@ -244,7 +247,7 @@ def layer_shape(polygons, outline_only=False):
 
 
 def ensure_layer_objects(obj):
-    """The six layer children (created when missing), in LAYER_NAMES order."""
+    """The seven layer children (created when missing), in LAYER_NAMES order."""
     doc = obj.Document
     have = {}
     for child in obj.LayerObjects:

@@ -6,7 +6,7 @@ outline as a line). Hiding the PrintLayer hides every layer; each layer hides on
 from ImoldWorkbench.app.print_geometry import LAYER_NAMES, LAYER_STYLE
 from ImoldWorkbench.viewproviders.view_base import ViewProviderBase
 
-TRANSPARENCY = {"conductor": 20, "dielectric": 50, "conductive_adhesive": 30,
+TRANSPARENCY = {"conductor": 20, "dielectric": 50, "bridges": 10, "conductive_adhesive": 30,
                 "structural_adhesive": 40, "outline": 0, "fiducials": 0}
 
 

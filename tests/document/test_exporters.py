@@ -82,7 +82,7 @@ def test_dxf_header_layers_and_entities(dxf, layers):
         for h in hatches:
             assert h.dxf.solid_fill == 1
     holed = msp.query('HATCH[layer=="conductor"]')
-    assert sorted(len(h.paths) for h in holed) == [1] * 5 + [2]      # the loop has its hole
+    assert sorted(len(h.paths) for h in holed) == [1] * 7 + [2]      # the loop has its hole
 
 
 def test_dxf_extents_equal_the_geometry(dxf, layers):
@@ -99,7 +99,8 @@ def test_dxf_extents_equal_the_geometry(dxf, layers):
 
 
 def test_dxf_conductor_has_the_analytic_area_and_covers_the_centre_lines(dxf, design):
-    geom = _xor(_dxf_rings(dxf, "conductor"))
+    # both conductor passes: the first, and the bridge over the crossing's dielectric
+    geom = _xor(_dxf_rings(dxf, "conductor")).union(_xor(_dxf_rings(dxf, "bridges")))
     assert geom.area == pytest.approx(design["conductor_area"], rel=0.005)
     for t in design["traces"]:
         assert geom.covers(LineString(t["points"])), t["name"]
@@ -143,7 +144,8 @@ def test_gerber_attributes_and_format(gerbers):
             ta = "%%TA.AperFunction,%s*%%" % export_gerber.APER_FUNCTION[name]
             assert text.index(ta) < text.index("G36*")
     assert "%LPC*%" in gerbers["conductor"][1]                 # the loop's hole
-    assert gerbers["conductor"][1].count("G36*") == 7          # 6 polygons + 1 hole
+    assert gerbers["conductor"][1].count("G36*") == 9          # 8 polygons + 1 hole
+    assert gerbers["bridges"][1].count("G36*") == 1
 
 
 def test_gerber_polygons_equal_the_dxf(gerbers, dxf, layers, design):
@@ -374,7 +376,7 @@ def test_export_fails_midway_and_leaves_the_folder_as_it_was(layers, tmp_path, m
     with atomic_write.StagedOutputs() as out:
         _stage_all(out, layers, str(tmp_path))
         out.commit()
-    assert len(os.listdir(tmp_path)) == 11 and keep.read_text() != "previous"
+    assert len(os.listdir(tmp_path)) == 12 and keep.read_text() != "previous"
 
 
 CUT_SHORT = r"""

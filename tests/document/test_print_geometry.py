@@ -33,14 +33,18 @@ def layers(design):
 
 
 def test_conductor_area_and_centre_lines(design, layers):
+    # the first pass leaves out the bridge V inside the crossing's patch (0.8 wide, from
+    # y = -21.1 to -18.9), less what H covers there anyway (1.2 x 0.8)
     area = layers.area("conductor")
-    assert area == pytest.approx(design["conductor_area"], rel=0.005)
+    assert area == pytest.approx(design["conductor_area"] - (2.2 * 0.8 - 1.2 * 0.8), rel=0.005)
     geom = layers.geometry("conductor")
     assert geom.is_valid
+    both = geom.union(layers.geometry("bridges"))
     for t in design["traces"]:
-        assert geom.covers(LineString(t["points"])), t["name"]
-    # the polygons: L, K, H+V merged, P+pad, loop (with its hole) and the island pad
-    assert len(layers["conductor"]) == 6
+        assert both.covers(LineString(t["points"])), t["name"]
+    assert both.area == pytest.approx(design["conductor_area"], rel=0.005)
+    # the polygons: L, K, H, the two halves of V, P+pad, loop (with its hole), the island pad
+    assert len(layers["conductor"]) == 8
     assert sum(len(h) for _e, h in layers["conductor"]) == 1
     for name, part in design["areas"].items():        # each piece on its own, too
         if name == "O":
@@ -49,7 +53,10 @@ def test_conductor_area_and_centre_lines(design, layers):
             traces=[t for t in design["traces"] if t["name"] in name],
             pads=[p for p in design["pads"] if name == "P" and p["name"] == "U1.1"],
             outline=OUTLINE)
-        assert single.area("conductor") == pytest.approx(part, rel=0.005), name
+        printed = single.geometry("conductor")
+        if single["bridges"]:                         # HV: both passes together
+            printed = printed.union(single.geometry("bridges"))
+        assert printed.area == pytest.approx(part, rel=0.005), name
 
 
 def test_rings_orientation_and_area_helpers(layers):
@@ -76,7 +83,7 @@ def test_island_inside_the_loop(layers):
 
 def test_crossover_patch(design, layers):
     assert layers.crossings == [{"traces": ["H", "V"], "nets": ["A", "B"],
-                                 "point": [-50.0, -20.0]}]
+                                 "point": [-50.0, -20.0], "bridge": "V"}]
     assert len(layers["dielectric"]) == 1
     assert layers.area("dielectric") == pytest.approx(design["dielectric_area"], rel=0.005)
     m = pg.CROSSOVER_MARGIN
@@ -88,6 +95,29 @@ def test_crossover_patch(design, layers):
     bare = pg.build_print_layers(traces=[t for t in design["traces"] if t["name"] in "HV"],
                                  outline=OUTLINE, crossover_margin=0)
     assert bare.area("dielectric") == pytest.approx(1.2 * 0.8, rel=1e-9)
+
+
+def test_bridge_over_the_crossing_is_the_second_pass(design, layers):
+    """The narrower trace V bridges H: its piece over the patch, 0.5 mm onto its own copper
+    past the patch's edge, is the bridges layer; in the first pass H and V never meet."""
+    m, o = pg.CROSSOVER_MARGIN, pg.BRIDGE_OVERLAP
+    assert len(layers["bridges"]) == 1
+    assert layers.bounds("bridges") == pytest.approx(
+        (-50.4, -20 - 0.6 - m - o, -49.6, -20 + 0.6 + m + o), abs=1e-9)
+    assert layers.area("bridges") == pytest.approx(0.8 * 2 * (0.6 + m + o), rel=1e-9)
+    first = layers.geometry("conductor")
+    h = next(g for g in first.geoms if g.covers(Point(-70, -20)))
+    v_parts = [g for g in first.geoms if g.covers(Point(-50, -40)) or g.covers(Point(-50, 0))]
+    assert len(v_parts) == 2 and h not in v_parts
+    for v in v_parts:
+        assert h.distance(v) == pytest.approx(m)                 # the patch's reach
+        assert v.intersection(layers.geometry("bridges")).area == pytest.approx(0.8 * o)
+    assert layers.geometry("dielectric").covers(h.intersection(layers.geometry("bridges")))
+    # of equal widths the later trace is the bridge; a wider later one lets the earlier bridge
+    h0, v0 = (dict(t) for t in design["traces"] if t["name"] in "HV")
+    for w, bridge in ((1.2, "V"), (1.5, "H")):
+        got = pg.build_print_layers(traces=[h0, dict(v0, width=w)], outline=OUTLINE)
+        assert got.crossings[0]["bridge"] == bridge
 
 
 def test_adhesive_dots_and_fiducials(design, layers):
@@ -139,7 +169,7 @@ def test_empty_design_prints_outline_and_marks_only():
     assert empty.is_empty()
     assert empty.warnings == ["the design has no traces, pads or adhesive dots: only the sheet "
                               "outline and the fiducials are printed"]
-    assert [len(empty[n]) for n in pg.LAYER_NAMES] == [0, 0, 0, 0, 1, 4]
+    assert [len(empty[n]) for n in pg.LAYER_NAMES] == [0, 0, 0, 0, 0, 1, 4]
     assert empty.bounds() == (-100.0, -75.0, 100.0, 75.0)
 
 

@@ -66,8 +66,8 @@ def test_layers_hide_and_show(design):
     from ImoldWorkbench.objects.print_layer import layer_object, set_layer_visible
     _doc, _s, pl, *_ = design
     names = [c.ImoldLayer for c in pl.LayerObjects]
-    assert names == ["conductor", "dielectric", "conductive_adhesive", "structural_adhesive",
-                     "outline", "fiducials"]
+    assert names == ["conductor", "dielectric", "bridges", "conductive_adhesive",
+                     "structural_adhesive", "outline", "fiducials"]
     set_layer_visible(pl, "dielectric", False)
     assert not layer_object(pl, "dielectric").Visibility
     assert layer_object(pl, "conductor").Visibility

@@ -1,4 +1,4 @@
-"""The print commands in the real FreeCAD GUI (Xvfb): New print layer (one Undo step, its six
+"""The print commands in the real FreeCAD GUI (Xvfb): New print layer (one Undo step, its seven
 process layers under it, the conductor drawn on the flat substrate; refused a second time),
 one layer's visibility toggled from the tree, Export manufacturing files... into a folder
 (every format, the document untouched, the failing part D3 named), Cancel, an unwritable
@@ -14,8 +14,8 @@ import pytest
 
 from gui_probe import run_probe
 
-LAYERS = ["conductor", "dielectric", "conductive_adhesive", "structural_adhesive", "outline",
-          "fiducials"]
+LAYERS = ["conductor", "dielectric", "bridges", "conductive_adhesive", "structural_adhesive",
+          "outline", "fiducials"]
 STEM = "Panel_forming_setup"
 FILES = sorted(["%s.dxf" % STEM, "%s.svg" % STEM, "%s-proof.pdf" % STEM,
                 "%s-placement.csv" % STEM, "%s-dispense.csv" % STEM, "%s-formed.step" % STEM]
@@ -36,7 +36,7 @@ def test_commands_in_the_toolbar_and_when_active(gui):
     assert gui["active_export"] is True and gui["active_new_nosetup"] is False
 
 
-def test_new_print_layer_is_one_undo_step_with_six_layers(gui):
+def test_new_print_layer_is_one_undo_step_with_its_layers(gui):
     new = gui["new"]
     assert new["dialogs"] == [] and new["print_layers"] == 1
     assert new["undo_added"] == 1 and new["undo_name"] == "New print layer"
