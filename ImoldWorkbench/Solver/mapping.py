@@ -8,6 +8,7 @@ sum_t area_t ||J_t - T_t||_F^2 over the free substrate coordinates, a sparse lin
 matrix (the cotangent Laplacian) is factorised once.
 """
 
+import hashlib
 import time
 
 import numpy as np
@@ -238,7 +239,7 @@ def _farthest_pair(points, candidates):
 
 def solve_forming_map(vertices, faces, alpha=0.2143, boundary="clamped", fixed=None,
                       draw_direction=(0.0, 0.0, 1.0), tol=1e-8, max_iterations=1000, init=None,
-                      progress=None, cancel=None, free_init="auto"):
+                      progress=None, cancel=None, free_init="auto", system_cache=None):
     """Compute the substrate coordinates of a formed surface S.
 
     vertices (n,3) mm and faces (m,3) describe S (a topological disk). ``alpha`` in [0,1] blends
@@ -253,7 +254,9 @@ def solve_forming_map(vertices, faces, alpha=0.2143, boundary="clamped", fixed=N
     fixed=(idx (k,), uv (k,2)) replaces the default pins. init (n,2) replaces the initial guess.
     Iterates until |E_prev - E| <= tol * E_prev (or E ~ 0) or max_iterations.
     progress(iteration, energy) is called every iteration; cancel() returning True raises
-    SolveCancelled. Returns a FormingMap.
+    SolveCancelled. ``system_cache``: a dict the caller keeps between solves; the mesh's operators
+    and the factorised system are kept in it and reused while the mesh and the pinned vertices
+    are the same (a new alpha or tolerance: only the iterations run). Returns a FormingMap.
 
     Raises MeshError: any TriMesh check; "orientation" in clamped mode when the faces wind
     clockwise seen along the draw direction (the clamp frame would be mirrored; free mode accepts
@@ -273,7 +276,7 @@ def solve_forming_map(vertices, faces, alpha=0.2143, boundary="clamped", fixed=N
     try:
         uv, energy, iterations, converged, history, idx, init_kind, backend, G, areas = \
             _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, init,
-                   progress, cancel, free_init)
+                   progress, cancel, free_init, system_cache)
     except _SingularSystem as exc:
         raise _degenerate_error(mesh, str(exc)) from exc
     V, F = mesh.vertices, mesh.faces
@@ -304,15 +307,38 @@ def _check_clamped_orientation(mesh, draw_direction):
                         int(np.sum(mesh.normals @ d < 0.0)), None)
 
 
-def _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, init, progress,
-           cancel, free_init):
-    """The body of solve_forming_map on a validated mesh (raises _SingularSystem)."""
-    V, F = mesh.vertices, mesh.faces
-    n, m = len(V), len(F)
+def _digest(*arrays):
+    h = hashlib.sha1()
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(repr((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _operators(V, F, cache):
+    """(G, areas, GtW_all, K) of the mesh, from ``cache`` (a dict or None) when it holds them
+    for these V, F."""
+    key = _digest(V, F) if cache is not None else None
+    if key is not None and cache.get("mesh") == key:
+        return cache["operators"]
     G, areas = gradient_operator(V, F)
     w = np.repeat(areas, 2)
     GtW_all = (G.T @ sp.diags(w)).tocsr()
     K = (GtW_all @ G).tocsr()
+    ops = (G, areas, GtW_all, K)
+    if cache is not None:
+        cache.clear()
+        cache.update(mesh=key, operators=ops)
+    return ops
+
+
+def _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, init, progress,
+           cancel, free_init, cache=None):
+    """The body of solve_forming_map on a validated mesh (raises _SingularSystem)."""
+    V, F = mesh.vertices, mesh.faces
+    n, m = len(V), len(F)
+    G, areas, GtW_all, K = _operators(V, F, cache)
     total_area = float(areas.sum())
 
     init_kind = "given"
@@ -380,8 +406,13 @@ def _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, in
     free[idx] = False
     fi = np.flatnonzero(free)
     Kc = K[:, idx]
-    Kff = K[fi][:, fi]
-    fact = _Factorised(Kff)
+    pins = _digest(idx) if cache is not None else None
+    if pins is not None and cache.get("pins") == pins:
+        fact = cache["factor"]
+    else:
+        fact = _Factorised(K[fi][:, fi])
+        if cache is not None:
+            cache.update(pins=pins, factor=fact)
     base_rhs = -(Kc[fi] @ pos)
     # The right-hand side's operator, restricted to the free rows once instead of per iteration.
     GtW = GtW_all[fi]

@@ -55,6 +55,31 @@ def mesh_from_arrays(vertices, faces):
     return mesh
 
 
+def mesh_with_points(mesh, points):
+    """A copy of Mesh.Mesh ``mesh`` (its Placement dropped) with its points replaced by points
+    (n,3) float mm in the same order, topology kept: 10x faster than mesh_from_arrays (which
+    rebuilds the topology), for a mesh whose points moved (a new forming map on the same mesh)."""
+    FreeCAD = ensure_freecad()
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) != mesh.CountPoints:
+        raise ValueError("points must have shape (%d,3), got %s" % (mesh.CountPoints, p.shape))
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points contain NaN or inf")
+    raw = mesh.copy()
+    raw.Placement = FreeCAD.Placement()
+    set_point, vec = raw.setPoint, FreeCAD.Vector
+    for i, (x, y, z) in enumerate(p.tolist()):
+        set_point(i, vec(x, y, z))
+    return raw
+
+
+def stored_points(points):
+    """points (n,k) float as a Mesh stores them (float32, round to nearest), back as float64:
+    what arrays_from_mesh returns for a mesh made of them (mesh_from_arrays), without building
+    and reading the mesh."""
+    return np.asarray(points, dtype=float).astype(np.float32).astype(float)
+
+
 def arrays_from_mesh(mesh):
     """(V (n,3) float64, F (m,3) int64) of a Mesh.Mesh as stored, i.e. without its Placement."""
     FreeCAD = ensure_freecad()

@@ -33,6 +33,7 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.mold_shape import mold_solid_shape, same_placement
 from ImoldWorkbench.app.properties import add_properties
 from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.objects import setup_recompute as sr
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 from ImoldWorkbench.objects.forming_setup_parameters import (PARAMETERS, PARAMETER_NAMES,
                                                              RESULTS, normalise_properties,
@@ -68,12 +69,16 @@ class FormingSetup(ProxyBase):
         self.progress = None        # optional progress(iteration, energy) for the solver
         self.cancel = None          # optional cancel() -> bool
         self.map_cache = None       # (SolveStamp, FormingMap), see stored_map.get_forming_map
+        self.incremental = True     # False: every recompute tessellates (objects/setup_recompute)
+        self.system_cache = {}      # the solver's factorised system, reused on a re-solve
 
     def ensure_properties(self, obj):
         """Add missing properties (new objects and files from older versions)."""
         have = set(obj.PropertiesList)
         add_properties(obj, PARAMETERS, RESULTS)
-        obj.setEditorMode("SolveStamp", 2)
+        for hidden in ("SolveStamp", "MeshKey", "SolveKey"):
+            obj.setEditorMode(hidden, 2)
+        obj.setEditorMode("RecomputeKind", 1)
         for ptype, name, tip in (("App::PropertyLink", "Legend", "Colour scale strip"),
                                  ("App::PropertyLinkList", "LegendLabels",
                                   "Colour scale labels: title, high, low")):
@@ -131,23 +136,48 @@ class FormingSetup(ProxyBase):
     def compute(self, obj):
         """Tessellate and solve; returns a dict of everything to write. Touches nothing."""
         from ImoldWorkbench.app import fcmesh, tessellation
-        from ImoldWorkbench.Solver import FormingMap, frame_basis, solve_forming_map
 
         params = read_parameters(obj)
         shape = mold_solid_shape(obj.Mold)
         if obj.BaseFace >= len(shape.Faces):
             raise ValueError("FormingSetup property BaseFace = %d but mold '%s' has %d faces"
                              % (obj.BaseFace, obj.Mold.Label, len(shape.Faces)))
-        by_sheet = params["FrameMode"] == "SheetSize"
+        mkey = sr.mesh_key(shape, params)
+        skey = sr.solve_key(mkey, params)
+        kind = sr.recompute_kind(obj, mkey, skey) if self.incremental else sr.FULL
         t0 = time.perf_counter()
-        surf = tessellation.tessellate_mold(
-            shape, mesh_size=params["MeshSize"], boundary=params["Boundary"],
-            margin=None if by_sheet else params["Margin"],
-            sheet=(params["SheetWidth"], params["SheetHeight"]) if by_sheet else None,
-            draw_direction=params["DrawDirection"],
-            base_face=None if params["BaseFace"] < 0 else params["BaseFace"],
-            allow_undercuts=params["AllowUndercuts"])
+        surf = None
+        if kind != sr.FULL:
+            try:
+                surf = sr.SavedMesh(obj)
+            except ValueError:
+                kind = sr.FULL             # the saved meshes cannot be used: start afresh
+        if kind == sr.FULL:
+            by_sheet = params["FrameMode"] == "SheetSize"
+            surf = tessellation.tessellate_mold(
+                shape, mesh_size=params["MeshSize"], boundary=params["Boundary"],
+                margin=None if by_sheet else params["Margin"],
+                sheet=(params["SheetWidth"], params["SheetHeight"]) if by_sheet else None,
+                draw_direction=params["DrawDirection"],
+                base_face=None if params["BaseFace"] < 0 else params["BaseFace"],
+                allow_undercuts=params["AllowUndercuts"])
         t1 = time.perf_counter()
+        if kind == sr.FULL:
+            # solved on the points as the document stores them (float32): a later re-solve on
+            # the saved mesh starts from exactly this mesh (and reuses its factorisation)
+            surf.vertices = fcmesh.stored_points(surf.vertices)
+        if kind == sr.RESULTS:
+            from ImoldWorkbench.objects.stored_map import get_forming_map
+            solved = get_forming_map(obj)
+        else:
+            solved = self._solve(obj, surf, params, None if kind == sr.FULL else surf.uv)
+        t2 = time.perf_counter()
+        return self._results(obj, surf, solved, params, kind, (mkey, skey), t1 - t0, t2 - t1)
+
+    def _solve(self, obj, surf, params, init):
+        """solve_forming_map on surf (a FormedSurface or SavedMesh), with the GUI's progress
+        bar and Esc; ``init`` (n,2) a warm start or None."""
+        from ImoldWorkbench.Solver import solve_forming_map
         progress = self.progress
         bar = None
         if progress is None:
@@ -160,28 +190,41 @@ class FormingSetup(ProxyBase):
             if bar is not None:
                 progress = lambda iteration, energy: bar.step()  # noqa: E731
         try:
-            solved = solve_forming_map(
+            return solve_forming_map(
                 surf.vertices, surf.faces, alpha=params["Alpha"], boundary=params["Boundary"],
                 draw_direction=params["DrawDirection"], tol=params["Tolerance"],
-                max_iterations=params["MaxIterations"], progress=progress, cancel=self.cancel)
+                max_iterations=params["MaxIterations"], progress=progress, cancel=self.cancel,
+                init=init, system_cache=self.system_cache)
         finally:
             if bar is not None:
                 bar.stop()
-        t2 = time.perf_counter()
 
-        formed = fcmesh.mesh_from_arrays(solved.vertices, solved.faces)
+    def _results(self, obj, surf, solved, params, kind, keys, mesh_s, solve_s):
+        """Everything to write (dict) from the mesh and the map; touches nothing."""
+        from ImoldWorkbench.app import fcmesh
+        from ImoldWorkbench.Solver import FormingMap, frame_basis
+        # Only what changed is rebuilt: the formed mesh on a full recompute, the substrate
+        # unless the map is kept (write_results leaves the others alone).
+        formed = fcmesh.mesh_from_arrays(solved.vertices, solved.faces) \
+            if kind == sr.FULL else None
+        substrate = None
         uv3 = np.column_stack([solved.uv, np.zeros(len(solved.uv))])
-        substrate = fcmesh.mesh_from_arrays(uv3, solved.faces)
-        # The document stores float32 points: rebuild the map from what is stored so that the
-        # results shown now equal the results after reopening the file.
-        v32, f32 = fcmesh.arrays_from_mesh(formed)
-        uv32 = fcmesh.arrays_from_mesh(substrate)[0][:, :2]
+        if kind == sr.FULL:
+            substrate = fcmesh.mesh_from_arrays(uv3, solved.faces)
+        elif kind == sr.RESOLVE:        # the same mesh: only its points move
+            substrate = fcmesh.mesh_with_points(obj.SubstrateMesh.Mesh, uv3)
+        # The document stores float32 points: the map is rebuilt from what is stored (the
+        # float32 rounding, fcmesh.stored_points) so that the results shown now equal the
+        # results after reopening the file.
+        v32 = fcmesh.stored_points(solved.vertices)
+        f32 = np.asarray(solved.faces, dtype=np.int64)
+        uv32 = fcmesh.stored_points(solved.uv)
         # (validate=False: the solver has just validated this mesh; rounding moved points by
         # < 1e-7 relative)
-        stored = FormingMap.from_arrays(v32, f32, uv32, validate=False, alpha=params["Alpha"],
-                                        boundary=params["Boundary"], energy=solved.energy,
-                                        iterations=solved.iterations, converged=solved.converged,
-                                        draw_direction=params["DrawDirection"])
+        stored = solved if kind == sr.RESULTS else FormingMap.from_arrays(
+            v32, f32, uv32, validate=False, alpha=params["Alpha"], boundary=params["Boundary"],
+            energy=solved.energy, iterations=solved.iterations, converged=solved.converged,
+            draw_direction=params["DrawDirection"])
         areal = np.asarray(stored.areal_stretch(), dtype=float)
         stretches = np.asarray(stored.stretches(), dtype=float)
         thick = np.asarray(stored.thickness_ratio(), dtype=float)
@@ -226,8 +269,9 @@ class FormingSetup(ProxyBase):
                 " (and %d more)" % (len(warnings) - 3) if len(warnings) > 3 else "", status)
         else:
             status = "OK: " + status
+        status += "; " + sr.KIND_TEXT[kind]
         return {
-            "formed": formed, "substrate": substrate, "placement": placement,
+            "kind": kind, "formed": formed, "substrate": substrate, "placement": placement,
             "uv_bounds": (float(uv32[:, 0].min()), float(uv32[:, 0].max()),
                           float(uv32[:, 1].min()), float(uv32[:, 1].max())),
             "colors": colors, "map": stored, "params": params,
@@ -244,7 +288,8 @@ class FormingSetup(ProxyBase):
                 "SolvedAlpha": float(params["Alpha"]), "SolvedBoundary": params["Boundary"],
                 "SolvedDrawDirection": FreeCAD.Vector(*params["DrawDirection"]),
                 "MinAngleP1": float(quality.get("min_angle_p1_deg", 0.0)),
-                "MeshSeconds": t1 - t0, "SolveSeconds": t2 - t1,
+                "MeshSeconds": mesh_s, "SolveSeconds": solve_s,
+                "MeshKey": keys[0], "SolveKey": keys[1], "RecomputeKind": kind,
                 "UndercutCount": len(getattr(surf, "undercuts", []) or []),
                 "FoldedTriangles": folded,
                 "ColorRange": [lo, hi],
@@ -274,8 +319,10 @@ class FormingSetup(ProxyBase):
     def write_results(self, obj, result):
         from ImoldWorkbench.app import fcmesh
         formed_obj, substrate_obj = self.ensure_children(obj)
-        formed_obj.Mesh = result["formed"]
-        substrate_obj.Mesh = result["substrate"]       # resets its Placement ...
+        if result["kind"] == "full":                   # else: the same mesh, not rewritten
+            formed_obj.Mesh = result["formed"]
+        if result["kind"] != "results":
+            substrate_obj.Mesh = result["substrate"]   # resets its Placement ...
         substrate_obj.Placement = result["placement"]  # ... so place it afterwards
         fcmesh.set_face_colors(formed_obj, result["colors"])
         fcmesh.set_face_colors(substrate_obj, result["colors"])
@@ -289,6 +336,8 @@ class FormingSetup(ProxyBase):
                              *result["props"]["ColorRange"])
         for name, value in result["props"].items():
             setattr(obj, name, value)
+        if result["kind"] == "results" and obj.SolveStamp:
+            return          # the same map: dependants keep theirs (same SolveStamp)
         stamp = uuid.uuid4().hex
         obj.SolveStamp = stamp
         self.map_cache = (stamp, result["map"])
@@ -395,5 +444,6 @@ def setup_summary(setup):
            "mold": setup.Mold.Label if setup.Mold is not None else None}
     out["parameters"] = {n: plain(getattr(setup, n)) for n in PARAMETER_NAMES}
     out["results"] = {n: plain(getattr(setup, n)) for _t, n, _tip in RESULTS
-                      if n not in ("FormedMesh", "SubstrateMesh", "SolveStamp")}
+                      if n not in ("FormedMesh", "SubstrateMesh", "SolveStamp", "MeshKey",
+                                   "SolveKey")}
     return out

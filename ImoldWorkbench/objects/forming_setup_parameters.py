@@ -87,6 +87,12 @@ RESULTS = [
     ("App::PropertyVector", "ReliableThinnestPoint", "Centroid on S of the thinnest reliable "
      "triangle (mm)"),
     ("App::PropertyString", "SolveStamp", "Identifies the stored solution (changes on every solve)"),
+    ("App::PropertyString", "RecomputeKind", "What the last recompute did: full (tessellated and "
+     "solved), re-solve (solved again on the saved mesh) or results (the saved map kept)"),
+    ("App::PropertyString", "MeshKey", "Digest of what the saved mesh depends on (mold geometry, "
+     "mesh and frame parameters)"),
+    ("App::PropertyString", "SolveKey", "Digest of what the saved map depends on (MeshKey, Alpha, "
+     "Tolerance, MaxIterations)"),
 ]
 
 PARAMETER_NAMES = [p[1] for p in PARAMETERS if p[1] != "Mold"]

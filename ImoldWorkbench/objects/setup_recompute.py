@@ -1,0 +1,116 @@
+"""Which kind of recompute a FormingSetup needs, and the saved mesh to re-solve on.
+
+Three kinds, the cheapest that gives the same answer (RecomputeKind, and said in StatusMessage):
+
+* "full": tessellate the mold and solve. Needed when the mold's geometry or placement, the draw
+  direction, the base face, the boundary mode, the frame (FrameMode, Margin, SheetWidth,
+  SheetHeight), the mesh size, AllowUndercuts or the setup has no saved results.
+* "re-solve": only Alpha, Tolerance or MaxIterations changed (e.g. a new Material): solve again
+  on the saved FormedMesh, warm-started from the saved substrate (the previous map), without
+  tessellating. The mesh's warnings, unreliable facets and quality numbers are kept.
+* "results": nothing the map depends on changed (SheetThickness, SubstrateGap, a bare
+  recompute): the stored map is kept (same SolveStamp, dependants need not recompute) and only
+  the derived results and the display are rebuilt.
+
+The keys are sha1 digests saved with the setup (MeshKey, SolveKey, hidden), so this also holds
+after reopening the file. A mold is identified by its shape's volume, area, centre of mass,
+inertia matrix and face/edge/vertex counts in world coordinates (to 1e-9 relative): a change
+of the geometry or its placement changes them.
+"""
+
+import hashlib
+
+import numpy as np
+
+MESH_PARAMETERS = ("BaseFace", "DrawDirection", "AllowUndercuts", "Boundary", "FrameMode",
+                   "Margin", "SheetWidth", "SheetHeight", "MeshSize")
+SOLVE_PARAMETERS = ("Alpha", "Tolerance", "MaxIterations")
+FULL, RESOLVE, RESULTS = "full", "re-solve", "results"
+KIND_TEXT = {FULL: "full recompute (tessellated and solved)",
+             RESOLVE: "re-solved on the saved mesh (warm start, not re-meshed)",
+             RESULTS: "results refreshed (the saved map kept)"}
+
+
+def _rounded(x):
+    x = float(x)
+    if x == 0.0 or not np.isfinite(x):
+        return repr(x)
+    return "%.9e" % x
+
+
+def shape_signature(shape):
+    """A string that changes with the shape's geometry or placement (module docstring).
+    Positions are quantised to 1e-9 of the part's size and inertias to 1e-9 of the largest:
+    numerical noise (an off-diagonal inertia of 1e-10 mm^5) must not change it. (The bounding
+    box is left out: OCCT's is loose until the shape has been triangulated.)"""
+    size = max(float(shape.Area), 1e-300) ** 0.5
+    com = shape.CenterOfMass if hasattr(shape, "CenterOfMass") else \
+        shape.Solids[0].CenterOfMass
+    parts = ["%d,%d,%d" % (len(shape.Faces), len(shape.Edges), len(shape.Vertexes)),
+             _rounded(shape.Volume), _rounded(shape.Area)]
+    parts += ["%.9f" % (c / size) for c in (com.x, com.y, com.z)]
+    try:
+        m = shape.MatrixOfInertia
+        vals = [m.A11, m.A12, m.A13, m.A22, m.A23, m.A33]
+        scale = max(abs(v) for v in vals) or 1.0
+        parts += ["%.9f" % (v / scale) for v in vals]
+    except Exception:   # a compound of solids has no single inertia: the rest suffices
+        pass
+    return ",".join(p.replace("-0.000000000", "0.000000000") for p in parts)
+
+
+def _value(v):
+    if isinstance(v, (tuple, list)):
+        return "(" + ",".join(_value(x) for x in v) + ")"
+    if isinstance(v, float):
+        return _rounded(v)
+    return repr(v)
+
+
+def mesh_key(shape, params):
+    """sha1 of everything the tessellation depends on (params: read_parameters' dict)."""
+    h = hashlib.sha1(shape_signature(shape).encode())
+    for name in MESH_PARAMETERS:
+        h.update(("%s=%s;" % (name, _value(params[name]))).encode())
+    return h.hexdigest()
+
+
+def solve_key(mesh, params):
+    """sha1 of the mesh key and the solve parameters."""
+    h = hashlib.sha1(mesh.encode())
+    for name in SOLVE_PARAMETERS:
+        h.update(("%s=%s;" % (name, _value(params[name]))).encode())
+    return h.hexdigest()
+
+
+def recompute_kind(obj, mesh, solve):
+    """FULL, RESOLVE or RESULTS for setup ``obj`` given the current keys."""
+    have = set(obj.PropertiesList)
+    if "MeshKey" not in have or not obj.SolveStamp or obj.MeshKey != mesh:
+        return FULL
+    if obj.FormedMesh is None or obj.SubstrateMesh is None or \
+            obj.FormedMesh.Mesh.CountFacets == 0:
+        return FULL
+    return RESULTS if obj.SolveKey == solve else RESOLVE
+
+
+class SavedMesh:
+    """The saved mesh of a setup as tessellate_mold's FormedSurface would give it (the fields
+    FormingSetup.compute reads): vertices (n,3), faces (m,3) (float32-rounded, as stored),
+    uv (n,2) the saved substrate (the warm start), frame, quality (min_angle_p1_deg,
+    warnings), undercuts (a list of that length), unreliable (m,) bool."""
+
+    def __init__(self, obj):
+        from ImoldWorkbench.objects.stored_map import get_forming_map
+        fmap = get_forming_map(obj)     # cached in the session; read from the meshes once
+        self.vertices, self.faces, self.uv = fmap.vertices, fmap.faces, fmap.uv
+        sf = list(obj.SheetFrame)
+        self.frame = tuple(sf) if len(sf) == 4 and obj.SolvedBoundary == "clamped" else None
+        self.quality = {"min_angle_p1_deg": float(obj.MinAngleP1),
+                        "warnings": [{"message": w} for w in obj.Warnings]}
+        self.undercuts = [None] * int(obj.UndercutCount)
+        mask = np.zeros(len(self.faces), dtype=bool)
+        ids = np.asarray(list(obj.UnreliableFacets), dtype=np.int64)
+        mask[ids[(ids >= 0) & (ids < len(self.faces))]] = True
+        self.unreliable = mask
+        self.mesh_seconds = float(obj.MeshSeconds)
