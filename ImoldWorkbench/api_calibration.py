@@ -98,7 +98,7 @@ def formed_surface(mold, mesh_size=2.0, boundary="clamped", margin=None, sheet=N
     shape = _mold_shape(mold)
     return tessellate_mold(shape, mesh_size=mesh_size, boundary=boundary, margin=margin,
                            sheet=sheet, draw_direction=draw_direction, base_face=base_face,
-                           allow_undercuts=allow_undercuts)
+                           allow_undercuts=allow_undercuts, adaptive=False)
 
 
 def _as_list(x):

@@ -32,8 +32,10 @@ OUT = os.path.join(REPO, "demo", "out")
 PRODUCTS = ("demo.FCStd", "summary.json", "traces_3d.png", "traces_closeup.png",
             "formed_stretch.png", "substrate_stretch.png", "overview.png", "report.json",
             "ime_panel.FCStd", "panel_3d.png", "panel_sheet.png", "panel_safe_zones.png",
-            "panel_report.json", "print_manifest.json", "print_proof.png")
-CHECKED_LATER = ("report.json", "panel_report.json", "print_manifest.json", "print_proof.png")
+            "panel_report.json", "print_manifest.json", "print_proof.png",
+            "formed_circuit_step.png")
+CHECKED_LATER = ("report.json", "panel_report.json", "print_manifest.json", "print_proof.png",
+                 "formed_circuit_step.png")
 CHECK_EXPECTED_EXIT = 1   # one trace fails by design: `check` must say so with exit code 1
 
 
@@ -176,6 +178,36 @@ def run_export_cli(fcstd, folder, manifest):
     return problems
 
 
+def run_step_render(manifest, panel):
+    """Open the exported STEP in the FreeCAD GUI (a second reader: FreeCAD's STEP import, as a
+    mechanical engineer would), render formed_circuit_step.png, and check that it holds one
+    named product per trace, pad and part body of the panel. List of problems."""
+    with open(manifest) as fh:
+        step = [f["path"] for f in json.load(fh)["files"] if f["path"].endswith(".step")]
+    if not step:
+        return ["no STEP in the manifest"]
+    result, log = fcgui.run_gui_script(
+        os.path.join(REPO, "demo", "gui_step_render.py"), os.path.join(OUT, "step_result.json"),
+        env={"IMOLD_DEMO_OUT": OUT, "IMOLD_STEP": step[0]}, timeout=300,
+        log_path=os.path.join(OUT, "freecad_step.log"))
+    if result is None or not result.get("ok"):
+        return ["the STEP render failed: %s" % (result or {}).get("error", log[-1500:])]
+    names = result["names"]
+    want = {"trace": panel["trace_summary"]["total"],
+            "pad": sum(len(c["pads"]) for c in panel["components"]),
+            "body": sum(1 for c in panel["components"] if not c["package"].startswith(
+                ("TouchPad", "TouchSlider")))}
+    got = {k: sum(1 for n in names if n.startswith(k + " ")) for k in want}
+    problems = ["the STEP holds %d %s products, the panel has %d" % (got[k], k, want[k])
+                for k in want if got[k] != want[k]]
+    if not problems:
+        print("demo: %s opened in FreeCAD: %d products (%s), %d faces -> "
+              "formed_circuit_step.png" % (os.path.relpath(step[0], REPO), result["products"],
+                                           ", ".join("%d %ss" % (got[k], k) for k in want),
+                                           result["faces"]))
+    return problems
+
+
 def run_panel_check(fcstd, report_path, panel):
     """`check` on the IME panel in a fresh process: exit 1, exactly the wall part failing, every
     net and trace passing, statuses and resistances as in the GUI; list of problems."""
@@ -296,6 +328,10 @@ def main(argv=None):
                               os.path.join(OUT, "print_manifest.json"))
     if problems:
         print("demo: FAILED print export: " + "; ".join(problems))
+        return 1
+    problems = run_step_render(os.path.join(OUT, "print_manifest.json"), panel)
+    if problems:
+        print("demo: FAILED STEP check: " + "; ".join(problems))
         return 1
     for name in PRODUCTS:
         print("demo: wrote %s" % os.path.join(OUT, name))

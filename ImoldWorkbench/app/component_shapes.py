@@ -291,7 +291,7 @@ def formed_shape(fmap, placed, frame, body_height):
         r = max(0.1 * float(ext.min()), 0.05)
         centre = on_plane(np.asarray(placed.pin1, dtype=float)[None], body_height + 0.01)[0]
         children.append(_disc(centre, n, r))
-    return Part.makeCompound(children)
+    return Part.Compound(children)
 
 
 def sheet_shape(placed, conductive, structural):
@@ -314,4 +314,4 @@ def sheet_shape(placed, conductive, structural):
     for x, y, d in np.vstack([conductive, structural]):
         if d > 0:
             parts.append(Part.makeCircle(0.5 * float(d), V(float(x), float(y), 0), z))
-    return Part.makeCompound(parts)
+    return Part.Compound(parts)

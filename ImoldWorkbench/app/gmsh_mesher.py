@@ -1,5 +1,7 @@
-"""Meshing a shell with gmsh (OCC kernel, Frontal-Delaunay, uniform target edge length): welded,
-consistently oriented triangles with normals toward +d, and their quality and topology."""
+"""Meshing a shell with gmsh (OCC kernel, Frontal-Delaunay): a uniform target edge length or an
+adaptive one (fine on curvature and near feature edges, graded out to a coarse size on flat
+regions); welded, consistently oriented triangles with normals toward +d, their quality and
+topology."""
 
 import math
 import os
@@ -288,14 +290,28 @@ _GMSH_OPTIONS = (("General.Terminal", 0), ("Mesh.MeshSizeFromCurvature", 0),
                  ("Mesh.MeshSizeExtendFromBoundary", 1), ("Mesh.MeshSizeFromPoints", 0),
                  ("Mesh.ElementOrder", 1), ("Mesh.RecombineAll", 0))
 
+# Adaptive sizing (mesh_shell(adaptive=True)): the size is h within ADAPTIVE_BAND * h of a
+# feature curve (a curve of a curved face, or a crease between planar faces turning more than
+# ADAPTIVE_CREASE_DEG), grows by ADAPTIVE_GRADATION mm per mm of distance beyond, and is at most
+# ADAPTIVE_MAX_FACTOR * h; on a curved face it is also at most its radius of curvature times
+# 2 pi / ADAPTIVE_PER_2PI (gmsh's curvature sizing). Measured in bench/RESULTS_molds.md.
+ADAPTIVE_MAX_FACTOR = 4.0
+ADAPTIVE_GRADATION = 0.25
+ADAPTIVE_BAND = 1.0
+ADAPTIVE_PER_2PI = 48
+ADAPTIVE_CREASE_DEG = 5.0
+
 
 def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=MAX_TRIANGLES,
-               algorithm=6):
+               algorithm=6, adaptive=False, threads=None):
     """Mesh a shell with gmsh at target edge length ``mesh_size`` (mm).
 
     ``algorithm``: gmsh Mesh.Algorithm, 6 Frontal-Delaunay (default: best angles) or 5 Delaunay
     (measured here about 30% less CPU per triangle, 1st-percentile minimum angle 38 instead of
     46 degrees, and about 12% more triangles at the same mesh size).
+    ``adaptive``: False, uniform size; True, ``mesh_size`` is the finest size (curvature, near
+    feature curves) graded to ADAPTIVE_MAX_FACTOR * mesh_size on flat regions (see ADAPTIVE_*).
+    ``threads``: gmsh General.NumThreads (None: gmsh's default, one).
 
     Returns (vertices (n,3) mm, faces (m,3) int, stats dict). Vertices are welded across shared
     edges, unreferenced nodes removed; faces consistently wound with the area-weighted normal
@@ -317,8 +333,10 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     d = unit_vector(draw_direction)
     if shell_shape is None or shell_shape.isNull() or not shell_shape.Faces:
         raise TessellationError("nothing to mesh: the shell has no faces")
+    if threads is not None and (not isinstance(threads, int) or threads < 1):
+        raise TessellationError(f"gmsh threads must be a whole number >= 1, got {threads!r}")
     area = float(shell_shape.Area)
-    estimate = area / (math.sqrt(3) / 4 * h * h)
+    estimate = area / (math.sqrt(3) / 4 * h * h)   # uniform: an upper bound for adaptive
     if estimate > max_triangles:
         raise TessellationError(f"mesh size {h:g} mm would give about {estimate:.3g} triangles "
                                 f"(limit {max_triangles:.3g}); use a larger mesh size")
@@ -336,10 +354,13 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
             raise WriteError(brep, "the formed shell could not be handed to gmsh (%s); is the "
                                    "temporary folder full? (TMPDIR=%s)"
                              % (" ".join(str(exc).split()), tempfile.gettempdir())) from exc
+        t_brep = time.perf_counter()
+        info = {}
 
         def run():
             with _GMSH_LOCK:
-                return _run_gmsh(gmsh, brep, h, False if main else main, algorithm)
+                return _run_gmsh(gmsh, brep, h, False if main else main, algorithm,
+                                 bool(adaptive), threads, info)
         # From the main thread gmsh runs in a worker, so that Ctrl-C and SIGTERM are answered
         # at once (a Python signal handler would wait for the whole mesh generation).
         tags, coords, tris, ents, warnings = _in_worker(run) if main else run()
@@ -347,7 +368,8 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
         shutil.rmtree(tmpdir, ignore_errors=True)
         if main and old_sigint is not None:
             signal.signal(signal.SIGINT, old_sigint)
-    gmsh_seconds = time.perf_counter() - t0
+    t_gmsh = time.perf_counter()
+    gmsh_seconds = t_gmsh - t0
 
     X, F = _weld(tags, coords, tris)
     keep = (F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 2] != F[:, 0])
@@ -372,7 +394,11 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
              "shell_area_mm2": area, "welded_duplicates": int(welded),
              "collapsed_triangles": collapsed, "gmsh_algorithm": int(algorithm),
              "gmsh_version": getattr(gmsh, "__version__", "?"),
-             "gmsh_warnings": warnings[:20]}
+             "gmsh_warnings": warnings[:20], "adaptive": bool(adaptive),
+             "gmsh_threads": int(threads or 1), "brep_seconds": t_brep - t0,
+             "gmsh_run_seconds": t_gmsh - t_brep,
+             "weld_orient_seconds": time.perf_counter() - t_gmsh}
+    stats.update(info)
     stats.update(mesh_quality(X, F))
     return X, F, stats
 
@@ -397,7 +423,55 @@ def _in_worker(fn):
     return box["result"]
 
 
-def _run_gmsh(gmsh, path, h, main, algorithm):
+def _adaptive_field(gmsh, h):
+    """Background size field of the adaptive mesh (see ADAPTIVE_*) in the current model.
+
+    Returns (number of feature curves, coarsest size). Distances are to points sampled every
+    h/2 along the feature curves (curves of similar sample count share one Distance field).
+    """
+    hmax = ADAPTIVE_MAX_FACTOR * h
+    plane = {}
+    for _, s in gmsh.model.getEntities(2):
+        if gmsh.model.getType(2, s) == "Plane":
+            plane[s] = np.asarray(gmsh.model.getNormal(s, [0.0, 0.0]), dtype=float)
+    cos_crease = math.cos(math.radians(ADAPTIVE_CREASE_DEG))
+    groups = {}
+    for _, c in gmsh.model.getEntities(1):
+        up = [int(s) for s in gmsh.model.getAdjacencies(1, c)[0]]
+        if not up:
+            continue
+        flat = [s for s in up if s in plane]
+        if len(flat) == len(up) and (len(up) < 2 or all(
+                abs(float(plane[up[0]] @ plane[s])) >= cos_crease for s in up[1:])):
+            continue        # a free edge of a plane, or planes meeting (nearly) flush
+        length = float(gmsh.model.occ.getMass(1, c))
+        n = max(8, int(2 ** math.ceil(math.log2(max(1.0, 2.0 * length / h)))))
+        groups.setdefault(min(n, 4096), []).append(c)
+    features = sum(len(g) for g in groups.values())
+    if not features:
+        return 0, hmax
+    field = gmsh.model.mesh.field
+    dist = []
+    for n, curves in sorted(groups.items()):
+        f = field.add("Distance")
+        field.setNumbers(f, "CurvesList", curves)
+        field.setNumber(f, "NumPointsPerCurve", n)
+        dist.append(f)
+    if len(dist) > 1:
+        f = field.add("Min")
+        field.setNumbers(f, "FieldsList", dist)
+        dist = [f]
+    t = field.add("Threshold")
+    field.setNumber(t, "InField", dist[0])
+    field.setNumber(t, "SizeMin", h)
+    field.setNumber(t, "SizeMax", hmax)
+    field.setNumber(t, "DistMin", ADAPTIVE_BAND * h)
+    field.setNumber(t, "DistMax", ADAPTIVE_BAND * h + (hmax - h) / ADAPTIVE_GRADATION)
+    field.setAsBackgroundMesh(t)
+    return features, hmax
+
+
+def _run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=None):
     """One gmsh session: the shell in (a .brep file at ``path``), raw nodes and triangles out.
 
     Returns (node tags (k,), coords (k,3), triangles (m,3) of node tags, gmsh surface tag per
@@ -409,12 +483,24 @@ def _run_gmsh(gmsh, path, h, main, algorithm):
     if shared:
         prev_model = gmsh.model.getCurrent()
     else:
-        gmsh.initialize(readConfigFiles=False)
+        try:
+            # gmsh >= 4.11 (Debian 13) installs a SIGINT handler unless told not to, which
+            # Python refuses outside the main thread (the mesh runs in a worker thread)
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
+        except TypeError:               # gmsh 4.8 (Debian 12) has no such argument
+            gmsh.initialize(readConfigFiles=False)
     try:
+        hmax = ADAPTIVE_MAX_FACTOR * h if adaptive else h
         options = _GMSH_OPTIONS + (("Mesh.Algorithm", algorithm), ("Mesh.MeshSizeMin", h),
-                                   ("Mesh.MeshSizeMax", h))
+                                   ("Mesh.MeshSizeMax", hmax))
+        if adaptive:
+            # the field alone: sizes extended from the (fine) boundary would undo the grading
+            options += (("Mesh.MeshSizeFromCurvature", ADAPTIVE_PER_2PI),
+                        ("Mesh.MeshSizeExtendFromBoundary", 0))
+        if threads:
+            options += (("General.NumThreads", threads), ("Mesh.MaxNumThreads2D", threads))
         for name, value in options:
-            if shared:
+            if shared and name not in saved:
                 saved[name] = gmsh.option.getNumber(name)
             gmsh.option.setNumber(name, value)
         if not shared:  # the logger is global: leave a caller's alone
@@ -422,6 +508,12 @@ def _run_gmsh(gmsh, path, h, main, algorithm):
         gmsh.model.add("imold_formed_shell")
         gmsh.model.occ.importShapes(path)
         gmsh.model.occ.synchronize()
+        if adaptive:
+            t = time.perf_counter()
+            features, _ = _adaptive_field(gmsh, h)
+            if info is not None:
+                info.update(feature_curves=features, max_mesh_size=hmax,
+                            size_field_seconds=time.perf_counter() - t)
         gmsh.model.mesh.generate(2)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         tris, ents = [], []

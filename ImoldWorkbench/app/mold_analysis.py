@@ -45,12 +45,24 @@ def arr(v):
     return np.array([v.x, v.y, v.z], dtype=float)
 
 
+# Shapes check_solid accepted, newest last, with their solids: Shape.Volume takes 0.15-0.4 s on
+# a B-spline-rich mold (bench/molds.py's controller) and one tessellation validates the same
+# shape several times (tessellation, find_base_face, detect_undercuts, sheet_frame, the formed
+# shell). Holding a shape keeps its TShape alive, so isEqual (same TShape, location and
+# orientation) cannot mistake another shape for it.
+_CHECKED = []
+_CHECKED_KEEP = 4
+
+
 def check_solid(shape):
     """The single solid of ``shape``; raises TessellationError for empty/no/several solids."""
     if shape is None or not hasattr(shape, "isNull"):
         raise TessellationError(f"mold must be a Part.Shape, got {type(shape).__name__}")
     if shape.isNull():
         raise TessellationError("mold shape is empty (null shape)")
+    for seen, solid in _CHECKED:
+        if seen.isEqual(shape):
+            return solid
     solids = shape.Solids
     if not solids:
         kind = shape.ShapeType
@@ -65,6 +77,8 @@ def check_solid(shape):
     if not solid.Volume > 0:
         raise TessellationError(f"mold solid has non-positive volume ({solid.Volume:.6g} mm^3); "
                                 "it is open or inside out")
+    _CHECKED.append((shape, solid))
+    del _CHECKED[:-_CHECKED_KEEP]
     return solid
 
 

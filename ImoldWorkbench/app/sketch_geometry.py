@@ -122,14 +122,98 @@ def chain_edges(edges, tol=CHAIN_TOL):
     return chain, closed
 
 
-def edge_points(edge, reverse, spacing):
+# Sampling of curved edges, independent of the FreeCAD/OCCT version: the sample parameters are
+# chosen here (uniform arc length, computed with our own quadrature) and only evaluated by the
+# curve (Edge.valueAt, Edge.derivative1At: closed formulas for lines, circles and ellipses, de
+# Boor for B-splines). Edge.discretize is not used: its algorithm (GCPnts, tolerances, the point
+# count it settles on) belongs to OCCT and may change between versions.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)        # 8-point Gauss-Legendre on [-1, 1]
+SPACING_EPS = 1e-9          # relative slack so that a length of exactly k spacings gives k segments
+
+
+def _speed(edge, t):
+    d = edge.derivative1At(float(t))
+    return math.sqrt(d.x * d.x + d.y * d.y + d.z * d.z)
+
+
+def _gl_length(edge, a, b):
+    """Arc length of edge between parameters a and b (one 8-point Gauss-Legendre panel)."""
+    h = 0.5 * (b - a)
+    m = 0.5 * (a + b)
+    return h * sum(w * _speed(edge, m + h * x) for x, w in zip(_GL_X, _GL_W))
+
+
+def _arc_length_table(edge, t0, t1, panels):
+    """Parameters (panels+1,) uniform in [t0, t1] and the arc length from t0 at each (mm)."""
+    ts = np.linspace(t0, t1, panels + 1)
+    s = np.zeros(panels + 1)
+    for k in range(panels):
+        s[k + 1] = s[k] + _gl_length(edge, ts[k], ts[k + 1])
+    return ts, s
+
+
+def _parameters_at_lengths(edge, ts, s, targets):
+    """Parameters where the arc length from ts[0] equals each target (Newton from the table)."""
+    out = np.empty(len(targets))
+    for i, L in enumerate(targets):
+        j = int(np.clip(np.searchsorted(s, L) - 1, 0, len(ts) - 2))
+        a, b = ts[j], ts[j + 1]
+        seg = s[j + 1] - s[j]
+        t = a + (b - a) * ((L - s[j]) / seg if seg > 0 else 0.0)
+        for _ in range(30):
+            f = s[j] + _gl_length(edge, a, t) - L
+            v = _speed(edge, t)
+            if v <= 0:
+                break
+            step = f / v
+            t = min(max(t - step, a), b)
+            if abs(step) * v < 1e-13 * max(1.0, abs(L)):
+                break
+        out[i] = t
+    return out
+
+
+def curve_parameters(edge, spacing):
+    """Edge parameters of n + 1 samples at uniform arc length, n = ceil(length / spacing) >= 2,
+    from FirstParameter to LastParameter. Circles: uniform in angle (exactly uniform length);
+    other curves: arc length by Gauss-Legendre quadrature, inverted by Newton (to ~1e-12 mm)."""
     import Part
-    if isinstance(edge.Curve, (Part.Line, Part.LineSegment)):
-        pts = [edge.Vertexes[0].Point, edge.Vertexes[-1].Point]
+    t0, t1 = float(edge.FirstParameter), float(edge.LastParameter)
+    curve = edge.Curve
+    if isinstance(curve, Part.Circle):
+        length = abs(t1 - t0) * float(curve.Radius)
+        n = max(int(math.ceil(length / spacing * (1 - SPACING_EPS))), 2)
+        return np.linspace(t0, t1, n + 1)
+    panels = 64
+    ts, s = _arc_length_table(edge, t0, t1, panels)
+    length = float(s[-1])
+    n = max(int(math.ceil(length / spacing * (1 - SPACING_EPS))), 2)
+    if n > panels // 2:          # finer table for long curves: Newton starts close to the root
+        ts, s = _arc_length_table(edge, t0, t1, 2 * n)
+        length = float(s[-1])
+    params = np.empty(n + 1)
+    params[0], params[-1] = t0, t1
+    params[1:-1] = _parameters_at_lengths(edge, ts, s, length * np.arange(1, n) / n)
+    return params
+
+
+def edge_points(edge, reverse, spacing):
+    """Samples (k,3) along an edge from its first vertex to its last (reversed: the other way).
+    A straight edge gives its two end points; a curved one n + 1 points at uniform arc length,
+    n = ceil(length / spacing) (curve_parameters), the end points being the edge's vertices."""
+    a, b = edge.Vertexes[0].Point, edge.Vertexes[-1].Point
+    if _is_line(edge):
+        arr = np.array([[a.x, a.y, a.z], [b.x, b.y, b.z]], dtype=float)
     else:
-        n = max(int(math.ceil(edge.Length / spacing)), 2)
-        pts = edge.discretize(Number=n + 1)
-    arr = np.array([[p.x, p.y, p.z] for p in pts], dtype=float)
+        ts = curve_parameters(edge, spacing)
+        arr = np.array([tuple(edge.valueAt(float(t))) for t in ts], dtype=float)
+        pa, pb = np.array([a.x, a.y, a.z]), np.array([b.x, b.y, b.z])
+        # FirstParameter lies at the first vertex unless the edge is reversed (Orientation)
+        if np.linalg.norm(arr[0] - pa) + np.linalg.norm(arr[-1] - pb) > \
+                np.linalg.norm(arr[0] - pb) + np.linalg.norm(arr[-1] - pa):
+            arr = arr[::-1].copy()
+        if np.linalg.norm(pa - pb) > CHAIN_TOL:     # open edge: end exactly at its vertices
+            arr[0], arr[-1] = pa, pb
     return arr[::-1] if reverse else arr
 
 

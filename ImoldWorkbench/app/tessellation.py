@@ -11,8 +11,9 @@ Pipeline (``tessellate_mold`` runs it):
 4. ``build_formed_shell``: mold faces except the base, plus (clamped) the flat skirt out to the
    frame. The skirt comes from ``sheet.generalFuse([mold])`` so it shares edges with the mold
    (separately made faces would not, and the mesh would fall apart at the seam).
-5. ``mesh_shell``: gmsh (OCC kernel, Frontal-Delaunay) with a uniform target edge length; welded,
-   consistently oriented triangles with normals toward +d.
+5. ``mesh_shell``: gmsh (OCC kernel, Frontal-Delaunay), adaptive by default (``mesh_size`` the
+   finest size, on curvature and near feature curves, graded to a coarser size on flat regions)
+   or uniform; welded, consistently oriented triangles with normals toward +d.
 6. ``small_features`` / ``resolution_report``: B-rep features of the shell below the mesh
    resolution and triangles under the quality bar become warnings (quality["warnings"]) and
    the per-triangle mask FormedSurface.unreliable.
@@ -46,7 +47,8 @@ class FormedSurface:
     vertices (n,3) mm; faces (m,3) int, normals toward +draw_direction; frame (umin, umax, vmin,
     vmax) in sheet coordinates (None in free mode); base_face index into shape.Faces; undercuts
     list of dicts (see detect_undercuts; empty unless allow_undercuts); quality dict (triangles,
-    vertices, min_angle_p1_deg, frac_min_angle_ge_20, min_angle_deg, mesh_seconds, ...,
+    vertices, min_angle_p1_deg, frac_min_angle_ge_20, min_angle_deg, mesh_seconds, adaptive,
+    stages: {stage: wall seconds}, ...,
     warnings: list of dicts kind/message/point (see resolution_report), unreliable_triangles);
     unreliable (m,) bool: triangles whose numbers are unreliable (minimum angle under 20 deg or
     within half a mesh size of a feature below the mesh resolution); None = all reliable.
@@ -76,24 +78,45 @@ def _face_namer(shape):
     return where
 
 
+class _Stages:
+    """Wall seconds per pipeline stage: ``lap(name)`` closes the stage running since the last
+    lap; ``seconds`` is {name: seconds} in pipeline order."""
+
+    def __init__(self):
+        self.seconds = {}
+        self._t = time.perf_counter()
+
+    def lap(self, name):
+        t = time.perf_counter()
+        self.seconds[name] = self.seconds.get(name, 0.0) + (t - self._t)
+        self._t = t
+
+
 def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet=None,
                     draw_direction=(0, 0, 1), base_face=None, allow_undercuts=False,
-                    undercut_tol_deg=DEFAULT_UNDERCUT_TOL_DEG):
+                    undercut_tol_deg=DEFAULT_UNDERCUT_TOL_DEG, adaptive=True, threads=None):
     """Mold solid -> meshed formed surface (FormedSurface).
 
     ``base_face``: index into shape.Faces (default: find_base_face). Undercuts raise
     TessellationError naming the face and its location unless ``allow_undercuts`` (then they are
     listed in .undercuts). clamped: skirt to a frame from ``sheet`` (W, H) mm or ``margin`` mm.
-    Raises TessellationError unless the mesh is one welded component with one boundary loop.
+    ``adaptive`` (default): ``mesh_size`` is the finest size, on curvature and near feature
+    curves, graded to a coarser size on flat regions (gmsh_mesher.ADAPTIVE_*); False: uniform.
+    ``threads``: gmsh threads (None: one). quality["stages"]: wall seconds of each stage (base,
+    undercuts, frame, shell, mesh, weld_orient, validation). Raises TessellationError unless the
+    mesh is one welded component with one boundary loop.
     """
     if boundary not in BOUNDARY_MODES:
         raise TessellationError(f"boundary must be one of {BOUNDARY_MODES}, got {boundary!r}")
     t0 = time.perf_counter()
+    clock = _Stages()
     d = unit_vector(draw_direction)
     check_solid(shape)
     base = find_base_face(shape, d) if base_face is None else base_face
     base, _ = check_base_index(shape, base, d)
+    clock.lap("base")
     undercuts = detect_undercuts(shape, d, base, tol_deg=undercut_tol_deg)
+    clock.lap("undercuts")
     if undercuts and not allow_undercuts:
         u = undercuts[0]
         x, y, z = u["point"]
@@ -105,8 +128,15 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
     frame = None
     if boundary == "clamped":
         frame = sheet_frame(shape, base, d, margin=margin, sheet=sheet)
+    clock.lap("frame")
     shell = build_formed_shell(shape, d, base, frame=frame, boundary=boundary)
-    V, F, stats = mesh_shell(shell, mesh_size, draw_direction=d)
+    clock.lap("shell")
+    V, F, stats = mesh_shell(shell, mesh_size, draw_direction=d, adaptive=adaptive,
+                             threads=threads)
+    clock.lap("mesh")
+    # mesh_shell's own split: export + gmsh ("mesh") and welding/orienting/topology
+    clock.seconds["weld_orient"] = stats["weld_orient_seconds"]
+    clock.seconds["mesh"] -= stats["weld_orient_seconds"]
     if stats["components"] != 1:
         raise TessellationError(f"formed surface meshed into {stats['components']} components "
                                 "(expected 1): its faces do not share edges")
@@ -116,8 +146,10 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
                                 "needs the clamped boundary mode")
     features = small_features(shell, mesh_size)
     warnings, unreliable = resolution_report(V, F, mesh_size, features, where=_face_namer(shape))
+    clock.lap("validation")
     stats["warnings"] = warnings
     stats["unreliable_triangles"] = int(unreliable.sum())
+    stats["stages"] = clock.seconds
     stats["tessellate_seconds"] = time.perf_counter() - t0
     return FormedSurface(vertices=V, faces=F,
                          frame=None if frame is None else tuple(float(x) for x in frame),

@@ -2,6 +2,7 @@
 optionally a JSON summary (both or neither)."""
 
 import os
+import time
 import sys
 
 from ImoldWorkbench.app.atomic_write import StagedOutputs
@@ -42,6 +43,9 @@ def add_parser(subparsers):
                         "Face<N> (default: found automatically)")
     p.add_argument("--allow-undercuts", action="store_true",
                    help="map even if the mold has undercuts")
+    p.add_argument("--uniform-mesh", action="store_true",
+                   help="uniform edge length --mesh-size everywhere (default: adaptive, "
+                        "--mesh-size is the finest size, up to 4x it on flat regions)")
     p.add_argument("--max-iterations", type=int, default=1000)
     p.add_argument("--tolerance", type=number, default=1e-8)
     p.add_argument("--json", default=None, help="also write a JSON summary here")
@@ -74,10 +78,12 @@ def _check_args(args):
 
 def run_map(args):
     _check_args(args)
+    t_import = time.perf_counter()
     try:
         solid = read_mold_step(args.mold)
     except MoldFileError as exc:
         raise InputError(str(exc))
+    t_import = time.perf_counter() - t_import
 
     from ImoldWorkbench.app.freecad_env import ensure_freecad
     FreeCAD = ensure_freecad()
@@ -86,7 +92,7 @@ def run_map(args):
     props = {"Alpha": args.alpha, "MeshSize": args.mesh_size, "Boundary": args.boundary,
              "SheetThickness": args.thickness, "DrawDirection": _draw_direction(args, solid),
              "AllowUndercuts": bool(args.allow_undercuts), "MaxIterations": args.max_iterations,
-             "Tolerance": args.tolerance}
+             "Tolerance": args.tolerance, "AdaptiveMesh": not args.uniform_mesh}
     if args.base_face is not None:
         props["BaseFace"] = args.base_face - 1       # FormingSetup.BaseFace is 0-based
     if args.sheet is not None:
@@ -110,8 +116,10 @@ def run_map(args):
             setup = api.make_forming_setup(doc, mold, **props)
         except (TypeError, ValueError) as exc:
             raise InputError(one_line(exc))
+        t_recompute = time.perf_counter()
         with quiet_freecad_errors(FreeCAD):
             doc.recompute()
+        t_recompute = time.perf_counter() - t_recompute
         if "Invalid" in setup.State or not setup.SolveStamp:
             err = getattr(setup.Proxy, "last_error", None)
             if isinstance(err, KeyboardInterrupt):
@@ -128,6 +136,16 @@ def run_map(args):
         summary = api.setup_summary(setup)
         summary.update(input=os.path.abspath(args.mold), output=os.path.abspath(args.out))
         summary["map"] = api.get_forming_map(setup).summary()
+        # seconds per stage: STEP import, the tessellation's own stages (base face, undercuts,
+        # frame, shell, mesh, weld/orient, validation), the solve, and the rest of the
+        # recompute (results, meshes and colours written into the document)
+        stages = {"import": t_import}
+        stages.update(getattr(setup.Proxy, "last_stages", None) or {})
+        r = summary["results"]
+        stages["solve"] = r.get("SolveSeconds")
+        stages["document"] = max(0.0, t_recompute - float(r.get("MeshSeconds") or 0.0)
+                                 - float(r.get("SolveSeconds") or 0.0))
+        summary["stages"] = stages
         if summary["map"].get("solve_seconds") is None:
             summary["map"]["solve_seconds"] = summary["results"].get("SolveSeconds")
         warnings = _warnings(summary)

@@ -71,11 +71,14 @@ class FormingSetup(ProxyBase):
         self.map_cache = None       # (SolveStamp, FormingMap), see stored_map.get_forming_map
         self.incremental = True     # False: every recompute tessellates (objects/setup_recompute)
         self.system_cache = {}      # the solver's factorised system, reused on a re-solve
+        self.last_stages = {}       # seconds per tessellation stage of the last full recompute
 
     def ensure_properties(self, obj):
         """Add missing properties (new objects and files from older versions)."""
         have = set(obj.PropertiesList)
         add_properties(obj, PARAMETERS, RESULTS)
+        if "AdaptiveMesh" not in have and "SolveStamp" in have:
+            obj.AdaptiveMesh = False    # a file from before adaptive meshing: its mesh was uniform
         for hidden in ("SolveStamp", "MeshKey", "SolveKey"):
             obj.setEditorMode(hidden, 2)
         obj.setEditorMode("RecomputeKind", 1)
@@ -160,7 +163,8 @@ class FormingSetup(ProxyBase):
                 sheet=(params["SheetWidth"], params["SheetHeight"]) if by_sheet else None,
                 draw_direction=params["DrawDirection"],
                 base_face=None if params["BaseFace"] < 0 else params["BaseFace"],
-                allow_undercuts=params["AllowUndercuts"])
+                allow_undercuts=params["AllowUndercuts"], adaptive=params["AdaptiveMesh"])
+            self.last_stages = dict(surf.quality.get("stages", {}))
         t1 = time.perf_counter()
         if kind == sr.FULL:
             # solved on the points as the document stores them (float32): a later re-solve on
@@ -356,6 +360,9 @@ class FormingSetup(ProxyBase):
     def onDocumentRestored(self, obj):
         self.init_runtime()
         self.ensure_properties(obj)
+        touched = "Touched" in obj.State
+        if sr.adopt_saved_results(obj) and not touched:
+            obj.purgeTouched()          # the keys describe what is saved: nothing to redo
         restore_hooks.restored(obj)
 
 

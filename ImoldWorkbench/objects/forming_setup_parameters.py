@@ -33,7 +33,11 @@ PARAMETERS = [
     ("App::PropertyLength", "SheetThickness", "Material", "Initial sheet thickness", 0.75),
     ("App::PropertyFloat", "Alpha", "Material",
      "Material parameter in [0,1]: 0 = as-rigid-as-possible, 1 = conformal; 0.2143 = PETG", PETG_ALPHA),
-    ("App::PropertyLength", "MeshSize", "Solver", "Target triangle edge length", 2.0),
+    ("App::PropertyLength", "MeshSize", "Solver", "Target triangle edge length (the finest, "
+     "with AdaptiveMesh)", 2.0),
+    ("App::PropertyBool", "AdaptiveMesh", "Solver",
+     "Finer on curvature and near feature edges, up to 4x MeshSize on flat regions (MeshSize "
+     "is then the finest size); off: uniform MeshSize", True),
     ("App::PropertyFloat", "Tolerance", "Solver", "Relative energy change at which the solve stops", 1e-8),
     ("App::PropertyInteger", "MaxIterations", "Solver", "Iteration cap of the local/global solve", 1000),
     ("App::PropertyLength", "SubstrateGap", "Sheet", "Gap between mold and the displayed substrate", 20.0),
@@ -144,7 +148,7 @@ def check_parameter(name, value):
                 if not f.is_integer():
                     raise ValueError
                 v = int(f)
-        elif name == "AllowUndercuts":
+        elif name in ("AllowUndercuts", "AdaptiveMesh"):
             if not _is_bool(value):
                 raise ValueError
             v = bool(value)

@@ -192,7 +192,7 @@ def _ratsnest_shape(obj, segments):
              for p, q in segments if math.hypot(q[0] - p[0], q[1] - p[1]) > 1e-9]
     if not edges:
         return Part.Shape()
-    shape = Part.makeCompound(edges)
+    shape = Part.Compound(edges)
     if is_forming_setup(obj.Setup) and obj.Setup.SubstrateMesh is not None:
         shape.Placement = substrate_placement(obj.Setup)
     return shape

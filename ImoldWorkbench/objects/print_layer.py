@@ -231,7 +231,7 @@ def polygon_face(exterior, holes=()):
     import Part
     face = Part.Face(_wire(exterior))
     if holes:
-        face = face.cut(Part.makeCompound([Part.Face(_wire(h)) for h in holes]))
+        face = face.cut(Part.Compound([Part.Face(_wire(h)) for h in holes]))
         face = face.Faces[0] if len(face.Faces) == 1 else face
     return face
 
@@ -242,8 +242,8 @@ def layer_shape(polygons, outline_only=False):
     if not polygons:
         return Part.Shape()
     if outline_only:
-        return Part.makeCompound([_wire(e) for e, _h in polygons])
-    return Part.makeCompound([polygon_face(e, h) for e, h in polygons])
+        return Part.Compound([_wire(e) for e, _h in polygons])
+    return Part.Compound([polygon_face(e, h) for e, h in polygons])
 
 
 def ensure_layer_objects(obj):

@@ -23,7 +23,7 @@ import hashlib
 import numpy as np
 
 MESH_PARAMETERS = ("BaseFace", "DrawDirection", "AllowUndercuts", "Boundary", "FrameMode",
-                   "Margin", "SheetWidth", "SheetHeight", "MeshSize")
+                   "Margin", "SheetWidth", "SheetHeight", "MeshSize", "AdaptiveMesh")
 SOLVE_PARAMETERS = ("Alpha", "Tolerance", "MaxIterations")
 FULL, RESOLVE, RESULTS = "full", "re-solve", "results"
 KIND_TEXT = {FULL: "full recompute (tessellated and solved)",
@@ -67,9 +67,25 @@ def _value(v):
     return repr(v)
 
 
+_SIGNED = []          # (shape, signature) of the last shapes signed (newest last)
+
+
+def _signature(shape):
+    """shape_signature, reused for the same shape (isEqual: the same TShape, location and
+    orientation; a shape held here stays alive, so no other can be mistaken for it): volume
+    and inertia take 0.1-0.4 s on a B-spline-rich mold, and an unchanged mold is the rule."""
+    for seen, sig in _SIGNED:
+        if seen.isEqual(shape):
+            return sig
+    sig = shape_signature(shape)
+    _SIGNED.append((shape, sig))
+    del _SIGNED[:-4]
+    return sig
+
+
 def mesh_key(shape, params):
     """sha1 of everything the tessellation depends on (params: read_parameters' dict)."""
-    h = hashlib.sha1(shape_signature(shape).encode())
+    h = hashlib.sha1(_signature(shape).encode())
     for name in MESH_PARAMETERS:
         h.update(("%s=%s;" % (name, _value(params[name]))).encode())
     return h.hexdigest()
@@ -92,6 +108,35 @@ def recompute_kind(obj, mesh, solve):
             obj.FormedMesh.Mesh.CountFacets == 0:
         return FULL
     return RESULTS if obj.SolveKey == solve else RESOLVE
+
+
+def adopt_saved_results(obj):
+    """On opening a file saved before the keys existed (MeshKey empty) with results: take the
+    saved meshes as made from the mold and parameters as they are now, when the parameters the
+    map records (SolvedAlpha, SolvedBoundary, SolvedDrawDirection) still agree. So a file that
+    was saved up to date keeps its map when it is recomputed: FreeCAD 1.0 marks every part of
+    an older file as changed on opening, and re-meshing it with another gmsh/OCCT would change
+    its numbers. True when the keys were set."""
+    from ImoldWorkbench.app.mold_shape import mold_solid_shape
+    from ImoldWorkbench.objects.forming_setup_parameters import read_parameters
+    have = set(obj.PropertiesList)
+    if "MeshKey" not in have or obj.MeshKey or not obj.SolveStamp or obj.FormedMesh is None:
+        return False
+    try:
+        params = read_parameters(obj)
+        d = np.asarray(params["DrawDirection"], dtype=float)
+        solved_d = np.asarray(tuple(obj.SolvedDrawDirection), dtype=float)
+        if abs(float(obj.SolvedAlpha) - params["Alpha"]) > 1e-12 or \
+                obj.SolvedBoundary != params["Boundary"] or \
+                not np.allclose(d / np.linalg.norm(d), solved_d / np.linalg.norm(solved_d),
+                                atol=1e-12):
+            return False
+        key = mesh_key(mold_solid_shape(obj.Mold), params)
+    except Exception:           # no mold, a bad parameter: the next recompute says why
+        return False
+    obj.MeshKey = key
+    obj.SolveKey = solve_key(key, params)
+    return True
 
 
 class SavedMesh:

@@ -308,8 +308,10 @@ class Trace(ProxyBase):
         if marker is not None:
             r = max(2.0 * to_mm(obj.Width), 1.0)
             spheres = [Part.makeSphere(r, V(*h["point3d"])) for h in hot]
-            # An empty compound has a void bounding box the 3D view warns about.
-            marker.Shape = Part.makeCompound(spheres) if spheres else Part.Shape()
+            # An empty compound has a void bounding box the 3D view warns about. Part.Compound,
+            # not Part.makeCompound: FreeCAD 1.0's makeCompound crashes (SIGSEGV) when FreeCAD
+            # is imported as a library (python3 -m ImoldWorkbench check ...).
+            marker.Shape = Part.Compound(spheres) if spheres else Part.Shape()
             marker.purgeTouched()
 
     def report_row(self, obj):

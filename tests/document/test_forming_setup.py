@@ -48,7 +48,8 @@ def solved(freecad):
     os.makedirs(MODULE_OUT, exist_ok=True)
     doc = freecad.newDocument("fcdoc_solved")
     mold = fc_molds.add_mold(doc, fc_molds.hemisphere(R))
-    setup = api.make_forming_setup(doc, mold, mesh_size=MESH, margin=MARGIN)
+    # uniform: the tests below count the clamp frame's nodes
+    setup = api.make_forming_setup(doc, mold, mesh_size=MESH, margin=MARGIN, adaptive_mesh=False)
     doc.recompute()
     path = os.path.join(MODULE_OUT, "hemisphere.FCStd")
     if os.path.exists(path):
@@ -233,7 +234,8 @@ def test_step_round_trip_gives_the_same_result(solved, freecad, out_dir):
     doc = freecad.newDocument("fcdoc_step")
     try:
         mold = fc_molds.add_mold(doc, shape.Solids[0], "StepMold")
-        s2 = api.make_forming_setup(doc, mold, mesh_size=MESH, margin=MARGIN)
+        s2 = api.make_forming_setup(doc, mold, mesh_size=MESH, margin=MARGIN,
+                                    adaptive_mesh=False)      # as the fixture's
         doc.recompute()
         assert s2.State == ["Up-to-date"], s2.getStatusString()
         a, b = _results(s), _results(s2)
@@ -270,10 +272,12 @@ def test_rotated_mold_with_rotated_draw_direction_maps_the_same(fc_doc, freecad)
     h = fc_molds.hemisphere(R)
     hx = h.copy()
     hx.rotate(freecad.Vector(0, 0, 0), freecad.Vector(0, 1, 0), 90)
+    # uniform meshes: only they are exactly the same under a rigid motion
     sz = api.make_forming_setup(fc_doc, fc_molds.add_mold(fc_doc, h, "Z"), mesh_size=6,
-                                margin=30, name="SZ")
+                                adaptive_mesh=False, margin=30, name="SZ")
     sx = api.make_forming_setup(fc_doc, fc_molds.add_mold(fc_doc, hx, "X"), mesh_size=6,
-                                margin=30, draw_direction=(1, 0, 0), name="SX")
+                                adaptive_mesh=False, margin=30, draw_direction=(1, 0, 0),
+                                name="SX")
     fc_doc.recompute()
     assert sz.State == sx.State == ["Up-to-date"]
     assert sx.Triangles == sz.Triangles
@@ -295,8 +299,10 @@ def test_mold_inside_a_placed_part_maps_in_world_coordinates(fc_doc, freecad):
     part.addObject(inner)
     shift = freecad.Vector(40.0, -25.0, 7.5)
     part.Placement = freecad.Placement(shift, freecad.Rotation())
-    s0 = api.make_forming_setup(fc_doc, free_mold, mesh_size=6, margin=30, name="Root")
-    s1 = api.make_forming_setup(fc_doc, inner, mesh_size=6, margin=30, name="InPart")
+    s0 = api.make_forming_setup(fc_doc, free_mold, mesh_size=6, adaptive_mesh=False, margin=30,
+                                name="Root")
+    s1 = api.make_forming_setup(fc_doc, inner, mesh_size=6, adaptive_mesh=False, margin=30,
+                                name="InPart")
     fc_doc.recompute()
     assert s0.State == s1.State == ["Up-to-date"]
     v0, f0 = _raw(s0.FormedMesh)

@@ -115,3 +115,36 @@ def test_re_solve_after_reopening(setup, tmp_path):
         assert np.array_equal(_arrays(s2.FormedMesh)[0], v0)
     finally:
         FreeCAD.closeDocument(doc2.Name)
+
+
+def test_a_file_saved_before_the_keys_keeps_its_map(freecad, tmp_path):
+    """The 0.1.0 demo (no MeshKey): on opening, the saved meshes are taken as made from the
+    mold and parameters as they are, so touching everything (what FreeCAD 1.0 does to an older
+    file) and recomputing keeps the map and the traces' numbers."""
+    import shutil
+    src = os.path.join(REPO, "tests", "fixtures", "v0_1_0", "demo.FCStd")
+    path = str(tmp_path / "legacy.FCStd")
+    shutil.copy(src, path)
+    doc = freecad.openDocument(path)
+    try:
+        import ImoldWorkbench.api as imold
+        s = next(o for o in doc.Objects if imold.is_forming_setup(o))
+        assert s.MeshKey and s.SolveKey and not s.AdaptiveMesh     # adopted, uniform as saved
+        assert "Touched" not in s.State
+        stamp = s.SolveStamp
+        traces = {t.Label: (t.MaxLocalStrain, t.Length3D.Value) for t in doc.Objects
+                  if "MaxLocalStrain" in t.PropertiesList}
+        assert traces
+        for o in doc.Objects:
+            o.touch()
+        doc.recompute()
+        assert s.RecomputeKind == "results" and s.SolveStamp == stamp
+        for t in doc.Objects:
+            if t.Label in traces:
+                assert (t.MaxLocalStrain, t.Length3D.Value) == pytest.approx(traces[t.Label],
+                                                                             rel=1e-12)
+        s.Alpha = 0.3                    # a real change still re-solves, on the saved mesh
+        doc.recompute()
+        assert s.RecomputeKind == "re-solve"
+    finally:
+        freecad.closeDocument(doc.Name)

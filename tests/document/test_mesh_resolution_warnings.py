@@ -110,7 +110,7 @@ def test_forming_setup_status_and_results(fc_doc):
     import fc_molds
     from ImoldWorkbench import api
     mold = fc_molds.add_mold(fc_doc, step_box(height=2.0))
-    s = api.make_forming_setup(fc_doc, mold, mesh_size=MESH, margin=20.0)
+    s = api.make_forming_setup(fc_doc, mold, mesh_size=MESH, margin=20.0, adaptive_mesh=False)
     fc_doc.recompute()
     assert s.SolveStamp and "Invalid" not in s.State
     assert s.StatusMessage.startswith("OK with warnings: mold feature below the mesh resolution")
@@ -137,7 +137,7 @@ def test_forming_setup_without_warnings(fc_doc):
     import fc_molds
     from ImoldWorkbench import api
     mold = fc_molds.add_mold(fc_doc, fc_molds.hemisphere(50.0))
-    s = api.make_forming_setup(fc_doc, mold, mesh_size=5.0, margin=20.0)
+    s = api.make_forming_setup(fc_doc, mold, mesh_size=5.0, margin=20.0, adaptive_mesh=False)
     fc_doc.recompute()
     assert s.StatusMessage.startswith("OK: ")
     assert list(s.Warnings) == [] and s.UnreliableTriangles == 0 and not s.ThinnestUnreliable
@@ -150,7 +150,8 @@ def test_cli_prints_and_writes_the_warning(freecad, tmp_path, capsys):
     step = str(tmp_path / "step_box.step")
     step_box().exportStep(step)
     out, js = str(tmp_path / "m.FCStd"), str(tmp_path / "m.json")
-    assert cli.main(["map", step, "--out", out, "--json", js, "--mesh-size", str(MESH)]) == 0
+    assert cli.main(["map", step, "--out", out, "--json", js, "--mesh-size", str(MESH),
+                     "--uniform-mesh"]) == 0
     err = capsys.readouterr().err
     lines = [ln for ln in err.splitlines() if ln.startswith("imold map: warning: ")]
     assert len(lines) == 1 and "below the mesh resolution at (" in lines[0], err
@@ -170,7 +171,7 @@ def test_cli_hemisphere_has_no_warnings(freecad, tmp_path, capsys):
     fc_molds.hemisphere(50.0).exportStep(step)
     js = str(tmp_path / "h.json")
     assert cli.main(["map", step, "--out", str(tmp_path / "h.FCStd"), "--json", js,
-                     "--mesh-size", "5"]) == 0
+                     "--mesh-size", "5", "--uniform-mesh"]) == 0
     assert "warning" not in capsys.readouterr().err
     summary = json.load(open(js))
     assert summary["warnings"] == [] and summary["results"]["Warnings"] == []

@@ -331,7 +331,7 @@ def test_sheet_frame_errors():
 # ---------------------------------------------------------------------------- formed surfaces
 
 def test_hemisphere_on_sheet_clamped():
-    fs = T.tessellate_mold(hemisphere(), mesh_size=4.0, sheet=(200, 200))
+    fs = T.tessellate_mold(hemisphere(), mesh_size=4.0, sheet=(200, 200), adaptive=False)
     assert fs.frame == pytest.approx((-100, 100, -100, 100))
     assert fs.boundary == "clamped" and fs.undercuts == []
     loop = check_surface(fs, 200 ** 2 - math.pi * 2500 + 2 * math.pi * 2500)
