@@ -16,16 +16,21 @@ objects; ``objects.formed_circuit.step_items_from_document`` collects it from a 
 
 ``formed_circuit_shapes`` turns these into a list of (name, Part.Shape):
 
-* A trace ribbon (``ribbons=True``) is the image under the forming map of the printed strip:
-  the centre line offset by +-width/2 on the sheet (mitred joins, flat ends flush with the
-  centre line's ends, as the Trace's wire ends). The strip is cut along every substrate mesh
-  edge (each strip triangle clipped against the mesh triangles it overlaps) and each piece is
-  mapped with its own triangle's barycentric weights, so every face lies exactly in a triangle
-  of the formed surface (the map is piecewise linear) and the ribbon has its formed width: a
-  Part shell of planar triangles. ``ribbons=False`` gives the 3D wire instead: the centre line
-  through its crossings with the mesh edges (the Trace's Shape). Name: "trace <name> (net
-  <net>)" or "trace <name>".
-* A pad: the pad polygon triangulated, cut and mapped the same way, a shell "pad <ref>.<n>".
+* A trace ribbon (``ribbons=True``) is the image under the forming map of the printed strip
+  (the centre line offset by +-width/2 on the sheet, mitred joins, flat ends flush with the
+  centre line's ends, as the Trace's wire ends): ONE face, a degree (1, 1) B-spline surface whose
+  u runs along the ribbon (mm) and v across it; its poles are sheet points mapped onto the
+  formed mesh, on straight rulings at every crossing of the strip with a mesh edge (the ruling
+  lies on that edge) and every side vertex, bands and rows halved until the face lies within
+  STEP_TOL / 2 of the formed mesh at every sample (3D distance from the face point to the
+  mapped sheet point): STEP_TOL = 0.005 mm. A ribbon that would need more than
+  MAX_POLES_PER_MM poles per mm (across a sharp crease) is a shell of planar pieces instead:
+  the strip cut along every substrate mesh edge, each piece mapped with its triangle's weights
+  (exact). ``ribbons=False`` gives the 3D wire: the centre line through its crossings with the
+  mesh edges (the Trace's Shape). Name: "trace <name> (net <net>)" or "trace <name>".
+* A pad "pad <ref>.<n>": one face, a degree (1, 1) B-spline grid over the pad (its (u, v) the
+  sheet, so the pad outline is its trim curve), refined to the same tolerance; planar pieces
+  past MAX_POLES.
 * A body: the base polygon extruded along the normal, a solid "body <ref> <package>".
 
 ``stage_step(out, path, shapes, mold_shape=None)`` writes them through app.atomic_write (a
@@ -35,6 +40,10 @@ when given, is a Part::Feature "mold" beside it) in a temporary hidden document 
 with the file's stem: the root product) that is closed afterwards; FreeCAD's Import.export (OCAF) turns the labels into STEP PRODUCT names.
 Bad input (nothing to export, a trace or pad off the sheet, a width <= 0) raises ValueError
 naming it; an unwritable target raises atomic_write.WriteError.
+
+This module is longer than 600 lines because the exact planar-pieces path (cut and map, kept as
+the fallback for creased ribbons and pads) lives beside the B-spline faces it backs up; both
+could move to a module of their own (app/formed_faces.py) if it grows further.
 """
 
 import math
@@ -44,12 +53,18 @@ import numpy as np
 
 from ImoldWorkbench.app import atomic_write
 from ImoldWorkbench.app.freecad_env import ensure_freecad
+from ImoldWorkbench.Solver.curves import substrate_index
 
 FreeCAD = ensure_freecad()
 
 MITER_LIMIT = 4.0          # offset corner at most this x width/2 from the centre line
-AREA_TOL = 1e-6            # relative: the mapped pieces must cover the printed polygon
-WELD = 1e-7                # mm: pieces' corners closer than this on the sheet are one vertex
+STEP_TOL = 0.005           # mm: every ribbon and pad face stays this close to the formed mesh
+MERGE = 1e-6               # mm: stations of a ribbon closer than this along it are one
+MAX_REFINE = 30            # refinement rounds of a grid (each halves the cells too far off)
+MAX_POLES = 20000          # a pad needing a finer grid is made of planar pieces instead
+MAX_POLES_PER_MM = 200     # ... and so is a ribbon needing more poles per mm of its length
+AREA_TOL = 1e-6            # relative: the planar pieces must cover their sheet triangles
+WELD = 1e-7                # mm: pieces' corners closer than this on the sheet are one point
 CIRCUIT_LABEL = "formed circuit"
 MOLD_LABEL = "mold"
 
@@ -308,8 +323,6 @@ def cut_and_map(fmap, triangles2d, what):
     return p3, p2, tris[keep]
 
 
-# ------------------------------------------------------------------------------ Part shapes
-
 def _vec(p):
     return FreeCAD.Vector(float(p[0]), float(p[1]), float(p[2]))
 
@@ -325,6 +338,215 @@ def _shell(points3, tris, what):
     return shells[0] if len(shells) == 1 else shape
 
 
+# ------------------------------------------------------------------------------ B-spline grids
+
+def _map_points(fmap, pts2, what, extend=False):
+    """Sheet points (..., 2) on the formed surface (..., 3). Off the sheet: ValueError, or with
+    ``extend`` the affine map of a triangle at the nearest mesh vertex (grid corners outside a
+    pad near the sheet's edge). ValueError for a point in an inverted (folded) triangle."""
+    p = pts2.reshape(-1, 2)
+    face, bary = fmap.locate_2d(p)
+    for q in np.flatnonzero(face < 0):
+        if not extend:
+            raise ValueError("%s leaves the sheet near (%.3f, %.3f)" % (what, p[q, 0], p[q, 1]))
+        v = int(np.argmin(np.sum((fmap.uv - p[q]) ** 2, axis=1)))
+        f = int(np.flatnonzero(np.any(fmap.faces == v, axis=1))[0])
+        a, b, c = fmap.uv[fmap.faces[f]]
+        st = np.linalg.solve(np.column_stack([b - a, c - a]), p[q] - a)
+        face[q], bary[q] = f, (1.0 - st.sum(), st[0], st[1])
+    folded = np.flatnonzero(fmap.areas_2d()[face] <= 0.0)
+    if len(folded):
+        raise ValueError("%s lies where the forming map folds (near (%.3f, %.3f) on the sheet): "
+                         "recompute or check the forming setup" % ((what,) + tuple(p[folded[0]])))
+    out = np.einsum("kj,kjd->kd", bary, fmap.vertices[fmap.faces[face]])
+    return out.reshape(pts2.shape[:-1] + (3,))
+
+
+def _deviation(fmap, P2, P3, fa, fb):
+    """(nu-1, nv-1): per cell of the grid P2 (nu,nv,2) with image P3 (nu,nv,3), the largest
+    distance, over the sample fractions (fa, fb), between the bilinear patch of P3 (the face)
+    and the formed surface at the same sheet point (the patch of P2, mapped)."""
+    a = np.asarray(fa, dtype=float)[None, None, :, None]
+    b = np.asarray(fb, dtype=float)[None, None, :, None]
+
+    def patch(P):
+        return ((1 - a) * (1 - b) * P[:-1, :-1, None] + a * (1 - b) * P[1:, :-1, None]
+                + (1 - a) * b * P[:-1, 1:, None] + a * b * P[1:, 1:, None])
+    x2, x3 = patch(P2), patch(P3)
+    face, bary = fmap.locate_2d(x2.reshape(-1, 2))
+    exact = np.full((len(face), 3), np.nan)
+    ok = face >= 0
+    exact[ok] = np.einsum("kj,kjd->kd", bary[ok], fmap.vertices[fmap.faces[face[ok]]])
+    err = np.linalg.norm(x3 - exact.reshape(x3.shape), axis=-1)
+    return np.nan_to_num(err, nan=0.0).max(axis=-1)
+
+
+_Q = (0.25, 0.5, 0.75)
+_ALONG_U, _ALONG_V = (_Q, (0.0,) * 3), ((0.0,) * 3, _Q)     # a cell's v = 0 / u = 0 edge
+_INNER = tuple(np.array(np.meshgrid(_Q, _Q)).reshape(2, -1))
+_CHECK = tuple(np.array(np.meshgrid(*[np.linspace(0.1, 0.9, 5)] * 2)).reshape(2, -1))
+
+
+def _worst(fmap, P2, P3):
+    """Cell deviations (each (nu-1, nv-1)) at the middle of its first row (the last row too)
+    and of its first column (the last column too), 3 each, and at 3 x 3 inner points."""
+    d_u = _deviation(fmap, P2, P3, *_ALONG_U)
+    d_u[:, -1:] = np.maximum(d_u[:, -1:], _deviation(fmap, P2[:, :-3:-1], P3[:, :-3:-1],
+                                                     *_ALONG_U))
+    d_v = _deviation(fmap, P2, P3, *_ALONG_V)
+    d_v[-1:] = np.maximum(d_v[-1:], _deviation(fmap, P2[:-3:-1], P3[:-3:-1], *_ALONG_V))
+    return d_u, d_v, _deviation(fmap, P2, P3, *_INNER)
+
+
+def _surface(P3, uk, vk, uperiodic=False):
+    """Degree (1, 1) Part.BSplineSurface with the pole grid P3 (nu,nv,3) at knots uk, vk (u
+    periodic: the last pole row repeats the first and is left out)."""
+    import Part
+    rows = P3[:-1] if uperiodic else P3
+    poles = [[FreeCAD.Vector(*map(float, q)) for q in row] for row in rows]
+    um = [1] * len(uk) if uperiodic else [2] + [1] * (len(uk) - 2) + [2]
+    s = Part.BSplineSurface()
+    s.buildFromPolesMultsKnots(poles, um, [2] + [1] * (len(vk) - 2) + [2],
+                               [float(x) for x in uk], [float(x) for x in vk],
+                               bool(uperiodic), False, 1, 1)
+    return s
+
+
+# ------------------------------------------------------------------------------ ribbons
+
+def _stations(fmap, left, right, closed, what):
+    """Stations (gL, gR) (n,), both non-decreasing (segment index + fraction along the left /
+    right side), the ends of straight rulings: the strip's ends; every mesh edge crossing the
+    whole strip (its ruling lies on the edge: between two of them with no mesh vertex inside
+    the strip the band lies in one triangle); every vertex of either side and every other
+    crossing of a side with a mesh edge, paired along the monotone line through the former.
+    ValueError when a side crosses the sheet's boundary."""
+    idx = substrate_index(fmap)
+    k = len(left)
+    nseg = k if closed else k - 1
+    i = np.arange(nseg)
+    hits = []
+    for side in (left, right):
+        seg, e, t, _u = idx.crossings(side[i], side[(i + 1) % k], np.zeros(nseg, dtype=bool))
+        out = np.flatnonzero(idx.boundary_edge[e])
+        if len(out):
+            s = int(seg[out[0]])
+            x = side[s] + float(t[out[0]]) * (side[(s + 1) % k] - side[s])
+            raise ValueError("%s leaves the sheet near (%.3f, %.3f)" % (what, x[0], x[1]))
+        hits.append((e, seg + t))
+    (el, gl), (er, gr) = hits
+    ul, cl = np.unique(el, return_counts=True)
+    ur, cr = np.unique(er, return_counts=True)
+    both = np.intersect1d(ul[cl == 1], ur[cr == 1])
+    in_l, in_r = np.isin(el, both), np.isin(er, both)
+    ks = np.r_[0.0, gl[in_l][np.argsort(el[in_l])], nseg]       # matched by edge id
+    kr = np.r_[0.0, gr[in_r][np.argsort(er[in_r])], nseg]
+    order = np.lexsort((kr, ks))
+    ks, kr = ks[order], kr[order]
+    ok = np.r_[True, np.diff(kr) >= 0]           # (always on a planar mesh; guards a fold)
+    ks, kr = ks[ok], kr[ok]
+    v = np.arange(1, nseg, dtype=float)
+    only_l, only_r = np.r_[v, gl[~in_l]], np.r_[v, gr[~in_r]]
+    gL = np.r_[ks, only_l, np.interp(only_r, kr, ks)]
+    gR = np.r_[kr, np.interp(only_l, ks, kr), only_r]
+    order = np.lexsort((gR, gL))
+    return gL[order], gR[order]
+
+
+def _ribbon_grid(fmap, left, right, closed, what, tol=STEP_TOL):
+    """(P3 (n,r,3) poles, u knots (n,) mm along the centre line, v fractions (r,)) of the
+    degree (1, 1) B-spline ribbon (rows from the right side, v = 0, to the left, v = 1;
+    rulings at ``_stations``), bands and rows halved until every sample of the face lies
+    within tol/2 of the formed surface; None when that needs more than MAX_POLES_PER_MM
+    poles per mm (a ribbon across a crease: the planar pieces are smaller)."""
+    k = len(left)
+    nseg = k if closed else k - 1
+    centre = 0.5 * (left + right)
+    seglen = np.linalg.norm(centre[(np.arange(nseg) + 1) % k] - centre[:nseg], axis=1)
+    cum = np.r_[0.0, np.cumsum(seglen)]
+    gL, gR = _stations(fmap, left, right, closed, what)
+    vf = np.array([0.0, 1.0])
+
+    def at(g, side):
+        s = np.minimum(np.floor(g).astype(np.int64), nseg - 1)
+        t = g - s
+        return side[s] + t[:, None] * (side[(s + 1) % k] - side[s]), cum[s] + t * seglen[s]
+    for _round in range(MAX_REFINE):
+        (L, uL), (R, uR) = at(gL, left), at(gR, right)
+        u = 0.5 * (uL + uR)
+        keep = np.r_[True, np.diff(u) > MERGE]          # stations closer than MERGE: one
+        keep[-2:] = (keep[-2] and keep[-1], True)       # (the end station stays)
+        gL, gR, L, R, u = gL[keep], gR[keep], L[keep], R[keep], u[keep]
+        if np.any(np.diff(u) <= MERGE):                 # (not monotone: a folded pairing)
+            return None
+        if len(u) * len(vf) > MAX_POLES_PER_MM * max(cum[-1], 1.0):
+            return None
+        P2 = R[:, None, :] + vf[None, :, None] * (L - R)[:, None, :]
+        P3 = _map_points(fmap, P2, what)
+        d_u, d_v, d_in = _worst(fmap, P2, P3)
+        if max(d_u.max(), d_v.max(), d_in.max()) <= 0.5 * tol:     # then check 5 x 5
+            return (P3, u, vf) if _deviation(fmap, P2, P3, *_CHECK).max() <= tol else None
+        if d_v.max() > 0.5 * tol:                       # rulings too far off: more rows
+            vf = np.sort(np.r_[vf, 0.5 * (vf[:-1] + vf[1:])[(d_v > 0.5 * tol).any(axis=0)]])
+            continue
+        bad = (np.maximum(d_u, d_in) > 0.5 * tol).any(axis=1)
+        gL = np.sort(np.r_[gL, 0.5 * (gL[:-1] + gL[1:])[bad]])
+        gR = np.sort(np.r_[gR, 0.5 * (gR[:-1] + gR[1:])[bad]])
+    return None
+
+
+# ------------------------------------------------------------------------------ pads
+
+def _pad_shell(fmap, polygon, what, tol=STEP_TOL):
+    """A pad polygon (k,2) on the formed part: one face of a degree (1, 1) B-spline grid whose
+    (u, v) is the sheet (in a frame along the pad's longest edge), cells halved until within
+    tol/2 of the formed surface, trimmed by the polygon; planar pieces when the grid would
+    need more than MAX_POLES poles (a pad over a crease)."""
+    import Part
+    tris = polygon_triangles(polygon, what)             # (checks the polygon)
+    p = np.asarray(polygon, dtype=float)
+    p = p[np.linalg.norm(p - np.roll(p, 1, axis=0), axis=1) > 1e-9]
+    if np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]) < 0:
+        p = p[::-1]
+    d = np.roll(p, -1, axis=0) - p
+    e1 = d[int(np.argmax(np.linalg.norm(d, axis=1)))]
+    e1 = e1 / np.linalg.norm(e1)
+    e2 = np.array([-e1[1], e1[0]])
+    puv = np.column_stack([(p - p[0]) @ e1, (p - p[0]) @ e2])
+    _map_points(fmap, p, what)                           # the outline must be on the sheet
+    idx = substrate_index(fmap)
+    seg, e, _t, _u = idx.crossings(p, np.roll(p, -1, axis=0), np.zeros(len(p), dtype=bool))
+    if idx.boundary_edge[e].any():
+        x = p[seg[idx.boundary_edge[e]][0]]
+        raise ValueError("%s leaves the sheet near (%.3f, %.3f)" % (what, x[0], x[1]))
+    us, vs = (np.array([puv[:, c].min(), puv[:, c].max()]) for c in (0, 1))
+    for _round in range(MAX_REFINE):
+        P2 = p[0] + us[:, None, None] * e1 + vs[None, :, None] * e2
+        P3 = _map_points(fmap, P2, what, extend=True)
+        d_u, d_v, d_in = _worst(fmap, P2, P3)
+        bad_u = (np.maximum(d_u, d_in) > 0.5 * tol).any(axis=1)
+        bad_v = (np.maximum(d_v, d_in) > 0.5 * tol).any(axis=0)
+        done = not (bad_u.any() or bad_v.any())
+        if done and _deviation(fmap, P2, P3, *_CHECK).max() <= tol:
+            break
+        if done or _round == MAX_REFINE - 1 or \
+                (len(us) + bad_u.sum()) * (len(vs) + bad_v.sum()) > MAX_POLES:
+            p3, _p2, t = cut_and_map(fmap, _ccw(tris), what)
+            return _shell(p3, t, what)
+        us = np.sort(np.r_[us, 0.5 * (us[:-1] + us[1:])[bad_u]])
+        vs = np.sort(np.r_[vs, 0.5 * (vs[:-1] + vs[1:])[bad_v]])
+    surf = _surface(P3, us, vs)
+    V2 = FreeCAD.Base.Vector2d
+    edges = [Part.Geom2d.Line2dSegment(V2(*map(float, a)), V2(*map(float, b))).toShape(surf)
+             for a, b in zip(puv, np.roll(puv, -1, axis=0))]
+    face = Part.Face(surf, Part.Wire(edges))
+    if not face.isValid():
+        face.fix(1e-7, 1e-7, 1e-4)
+    return Part.Shell([face])
+
+
+# ------------------------------------------------------------------------------ Part shapes
+
 def trace_shape(fmap, trace, ribbon=True):
     """(name, Part.Shape) of one trace dict (see the module docstring)."""
     import Part
@@ -336,8 +558,13 @@ def trace_shape(fmap, trace, ribbon=True):
     closed = bool(trace.get("closed", False))
     if ribbon:
         left, right = strip_sides(trace["points2d"], trace["width"], closed, what)
-        p3, _p2, tris = cut_and_map(fmap, _strip_triangles(left, right, closed), what)
-        return label, _shell(p3, tris, what)
+        grid = _ribbon_grid(fmap, left, right, closed, what)
+        if grid is None:
+            p3, _p2, tris = cut_and_map(fmap, _strip_triangles(left, right, closed), what)
+            return label, _shell(p3, tris, what)
+        P3, u, vf = grid
+        face = Part.Face(_surface(P3, u, vf * float(trace["width"]), uperiodic=closed))
+        return label, Part.Shell([face])
     from ImoldWorkbench.Solver.curves import curve_on_surface
     pts = _clean_polyline(trace["points2d"], closed, what)
     on = fmap.to_3d(pts)
@@ -352,9 +579,7 @@ def trace_shape(fmap, trace, ribbon=True):
 def pad_shape(fmap, ref, pad):
     """(name, Part shell) of one pad dict ``number``, ``polygon`` of component ``ref``."""
     label = pad_label(ref, pad.get("number", ""))
-    tris = polygon_triangles(pad["polygon"], label)
-    p3, _p2, t = cut_and_map(fmap, _ccw(tris), label)
-    return label, _shell(p3, t, label)
+    return label, _pad_shell(fmap, pad["polygon"], label)
 
 
 def body_shape(ref, package, body):

@@ -74,6 +74,18 @@ class _Interruptible:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 if signal.getsignal(sig) is not signal.SIG_IGN:
                     self.saved[sig] = signal.signal(sig, self._raise)
+        # A signal that lands in a weakref callback or __del__ (e.g. importlib's module-lock
+        # clean-up) cannot propagate: Python would print "Exception ignored" with a traceback.
+        # The request is noted (app.interrupts), so the writer still refuses and the run still
+        # ends "interrupted": say nothing there.
+        self.saved_hook = sys.unraisablehook
+        previous = self.saved_hook
+
+        def hook(unraisable):
+            if isinstance(unraisable.exc_value, KeyboardInterrupt) and interrupts.requested():
+                return
+            previous(unraisable)
+        sys.unraisablehook = hook
         return self
 
     @staticmethod
@@ -83,6 +95,7 @@ class _Interruptible:
             raise KeyboardInterrupt(name)
 
     def __exit__(self, *exc):
+        sys.unraisablehook = self.saved_hook
         for sig, handler in self.saved.items():
             signal.signal(sig, handler)
         interrupts.reset()     # the requests were this run's: a later write in-process proceeds

@@ -39,9 +39,15 @@ def _row_pins(doc):
 
 def routing_order(nets):
     """The nets (Net objects of one document) in the order to route them (module docstring)."""
+    local, feeds = _groups(nets)
+    return local + feeds
+
+
+def _groups(nets):
+    """(nets not on a connector row, the row's feeds in routing order)."""
     nets = list(nets)
     if not nets:
-        return []
+        return [], []
     doc = nets[0].Document
     rows = _row_pins(doc)
     owners = component.pin_owners(doc)
@@ -57,20 +63,44 @@ def routing_order(nets):
         towards = np.asarray(component.pins(comp)[other[0]], dtype=float)
         side = first if float(np.dot(towards - contact, axis)) < 0 else last
         side.append(((key, index, k), net))
-    return local + [n for _k, n in sorted(first, key=lambda t: t[0])] + \
+    return local, [n for _k, n in sorted(first, key=lambda t: t[0])] + \
         [n for _k, n in sorted(last, key=lambda t: (t[0][0], -t[0][1], t[0][2]))]
 
 
 def route_nets(nets, width=None, clearance=None, name="Route", **properties):
     """Route the unrouted connections of ``nets`` one net after another in routing_order (each
     net all or nothing, objects/routing.route_net). A net that cannot be routed is left
-    unrouted and the others go on. Returns (new Traces, {net name: why it failed})."""
+    unrouted and the others go on. When some fail, the pass is tried once more with the failed
+    ones first (after the links between parts: before the copper that walled them in), and
+    the pass that routes more nets is kept (the first on a tie). Returns (new Traces,
+    {net name: why it failed})."""
+    from ImoldWorkbench.objects.trace import remove_trace
+    local, feeds = _groups(nets)
+    kw = dict(width=width, clearance=clearance, name=name, **properties)
+    made, failed = _route_in(local + feeds, kw)
+    if not failed or len(local) + len(feeds) < 2:
+        return made, failed
+    for t in reversed(made):         # the document as it was before the pass
+        remove_trace(t)
+    early = [n for n in local + feeds if n.NetName in failed]
+    again, failed2 = _route_in([n for n in local if n not in early] + early +
+                               [n for n in feeds if n not in early], kw)
+    if len(failed2) < len(failed):
+        return again, failed2
+    for t in reversed(again):
+        remove_trace(t)
+    return _route_in(local + feeds, kw)
+
+
+def _route_in(order, kw):
+    """(new Traces, {net name: why}) of routing the nets of ``order`` one after another."""
     from ImoldWorkbench.objects.routing import DEFAULT_WIDTH_MM, route_net
+    width = DEFAULT_WIDTH_MM if kw["width"] is None else kw["width"]
+    props = {k: v for k, v in kw.items() if k not in ("width", "clearance", "name")}
     made, failed = [], {}
-    for net in routing_order(nets):
+    for net in order:
         try:
-            made += route_net(net, DEFAULT_WIDTH_MM if width is None else width, clearance,
-                              name, **properties)
+            made += route_net(net, width, kw["clearance"], kw["name"], **props)
         except ValueError as exc:
             failed[net.NetName] = str(exc)
     return made, failed

@@ -20,6 +20,8 @@ import pytest
 
 from conftest import REPO, VENV_PYTHON, run_freecadcmd
 
+STEP_TOL = 0.005      # mm: app.export_step's stated tolerance of the faces to the formed mesh
+
 DESIGN = r'''
 import numpy as np
 
@@ -58,6 +60,7 @@ def build(FreeCAD, doc, n_extra=0):
 READER = r'''
 import json, sys
 import cadquery as cq
+from OCP.BRepAdaptor import BRepAdaptor_Curve, BRepAdaptor_Surface
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.STEPCAFControl import STEPCAFControl_Reader
 from OCP.TCollection import TCollection_ExtendedString
@@ -72,6 +75,22 @@ from OCP.XCAFDoc import XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
 def name_of(label):
     attr = TDataStd_Name()
     return attr.Get().ToExtString() if label.FindAttribute(TDataStd_Name.GetID_s(), attr) else ""
+
+
+def grid(face, nu=4000, nv=9):
+    """(nu, nv, 3) points of the face's surface on a regular grid of its (u, v) bounds."""
+    ad = BRepAdaptor_Surface(face.wrapped)
+    u0, u1, v0, v1 = (ad.FirstUParameter(), ad.LastUParameter(), ad.FirstVParameter(),
+                      ad.LastVParameter())
+    out = []
+    for i in range(nu):
+        u = u0 + (u1 - u0) * i / (nu - 1)
+        row = []
+        for j in range(nv):
+            p = ad.Value(u, v0 + (v1 - v0) * j / (nv - 1))
+            row.append((p.X(), p.Y(), p.Z()))
+        out.append(row)
+    return out
 
 
 def count(shape, kind):
@@ -106,6 +125,9 @@ def walk(label, trail, placed=None):
            "faces": count(s.wrapped, TopAbs_FACE)}
     if rec["faces"]:
         verts, tris = s.tessellate(1e-3, 0.1)
+        # B-spline faces (ribbons, pads) sampled on a fine (u, v) grid: a tessellation cuts
+        # across their C0 knot lines (creases of the formed mesh), the surface does not
+        rec["grids"] = [grid(f) for f in s.Faces() if f.geomType() == "BSPLINE"]
         rec["vertices"] = [v.toTuple() for v in verts]
         rec["triangles"] = [tuple(t) for t in tris]
         rec["volume"] = s.Volume() if rec["solids"] else 0.0
@@ -114,8 +136,17 @@ def walk(label, trail, placed=None):
             for e in f.Edges():
                 a, b = e.startPoint().toTuple(), e.endPoint().toTuple()
                 k = tuple(sorted((tuple(round(x, 6) for x in a), tuple(round(x, 6) for x in b))))
-                seen.setdefault(k, [a, b, 0])[2] += 1
-        rec["boundary"] = [(a, b) for a, b, n in seen.values() if n == 1]
+                seen.setdefault(k, [e, 0])[1] += 1
+        # free edges (the outline), sampled every <= 0.02 mm (a ribbon side is one B-spline)
+        rec["boundary"] = []
+        for e, n in seen.values():
+            if n == 1:
+                m = max(int(e.Length() / 0.02), 1)
+                ad = BRepAdaptor_Curve(e.wrapped)
+                t0, t1 = ad.FirstParameter(), ad.LastParameter()
+                p = [ad.Value(t0 + (t1 - t0) * i / m) for i in range(m + 1)]
+                p = [(q.X(), q.Y(), q.Z()) for q in p]
+                rec["boundary"] += list(zip(p[:-1], p[1:]))
     else:
         rec["edges"] = [(e.startPoint().toTuple(), e.endPoint().toTuple()) for e in s.Edges()]
     items.append(rec)
@@ -275,8 +306,12 @@ def test_step_round_trip_with_cadquery(design, out_dir):
     for n in expected - {"mold", "body D1 LED_0603_1608Metric"}:
         v = np.asarray(by_name[n]["vertices"])
         t = np.asarray(by_name[n]["triangles"])
-        samples = np.vstack([v, v[t].mean(axis=1)])
-        assert _on_surface(surface, samples).max() < 0.01, n
+        grids = by_name[n]["grids"]
+        # every face within STEP_TOL of the formed mesh: the B-spline ones on their (u, v)
+        # grid, planar pieces (exact) at their tessellation's vertices and centres
+        samples = np.vstack([v] + [np.reshape(g, (-1, 3)) for g in grids]
+                            + ([] if grids else [v[t].mean(axis=1)]))
+        assert _on_surface(surface, samples).max() < STEP_TOL, n
     # the body: the footprint's outline area x its height
     from shapely.geometry import Polygon
     from ImoldWorkbench.objects.component_geometry import placed_footprint
@@ -289,8 +324,9 @@ def test_step_round_trip_with_cadquery(design, out_dir):
         rec = [r for n, r in by_name.items() if n.startswith("trace %s" % trace.Label)][0]
         pts2, _closed = sheet_polyline(trace)
         width = trace.Width.Value
-        ribbon = trimesh.Trimesh(np.asarray(rec["vertices"]), np.asarray(rec["triangles"]),
-                                 process=False)
+        ribbon = _ribbon_mesh(rec)
+        # its area: the printed polygon's, stretched triangle by triangle (shapely clipping)
+        assert ribbon.area == pytest.approx(_formed_area(fmap, pts2, width), rel=5e-3)
         wire = _wire_points(trace.Shape)
         # the Trace's 3D wire lies on the exported ribbon
         assert _on_surface(ribbon, wire).max() < 0.01, trace.Label
@@ -321,6 +357,34 @@ def test_step_round_trip_with_cadquery(design, out_dir):
         assert _seg_distance(np.vstack([l3, r3]), edge_a, edge_b).max() < 0.01, trace.Label
         mid3 = fmap.to_3d(0.5 * (_resample2(left2, 2000) + _resample2(right2, 2000)))
         assert _seg_distance(mid3, wire[:-1], wire[1:]).max() < 0.01, trace.Label
+
+
+def _ribbon_mesh(rec):
+    """The exported ribbon as a triangle mesh: its (u, v) sample grid when it is one B-spline
+    face, else its tessellation (planar pieces)."""
+    import trimesh
+    if len(rec["grids"]) == 1 and rec["faces"] == 1:
+        g = np.asarray(rec["grids"][0])
+        nu, nv = g.shape[:2]
+        i = (np.arange(nu - 1)[:, None] * nv + np.arange(nv - 1)[None, :]).ravel()
+        f = np.vstack([np.column_stack([i, i + nv, i + nv + 1]),
+                       np.column_stack([i, i + nv + 1, i + 1])])
+        return trimesh.Trimesh(g.reshape(-1, 3), f, process=False)
+    return trimesh.Trimesh(np.asarray(rec["vertices"]), np.asarray(rec["triangles"]),
+                           process=False)
+
+
+def _formed_area(fmap, pts2, width):
+    """Area on the formed part of the printed polygon (shapely mitred buffer of the centre
+    line, flat ends): its part in each substrate triangle times that triangle's areal
+    stretch."""
+    from shapely.geometry import LineString, Polygon
+    from shapely.strtree import STRtree
+    poly = LineString(pts2).buffer(0.5 * width, cap_style=2, join_style=2, mitre_limit=10)
+    tris = [Polygon(t) for t in fmap.uv[fmap.faces]]
+    ratio = fmap.areas_3d() / np.abs(fmap.areas_2d())
+    hits = STRtree(tris).query(poly)
+    return sum(poly.intersection(tris[int(i)]).area * ratio[int(i)] for i in hits)
 
 
 def _wire_points(shape):

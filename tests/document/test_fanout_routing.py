@@ -157,3 +157,42 @@ def test_route_nets_routes_every_net_clear_of_the_others(panel):
         for b in names[i + 1:]:
             gap = min(p.distance(q) for p in copper[a] for q in copper[b])
             assert gap >= CLEARANCE - 0.01, (a, b, gap)
+
+
+def test_route_nets_retries_the_failed_nets_first(monkeypatch):
+    """A net walled in by one routed before it: the second pass routes it first, removes the
+    first pass's traces (the document as it was), and keeps the pass that routes more."""
+    from types import SimpleNamespace
+    from ImoldWorkbench.objects import route_order, routing, trace
+    nets = [SimpleNamespace(NetName=n) for n in ("L1", "A", "B", "C")]
+    made_log, removed = [], []
+
+    def fake_route_net(net, *a, **k):
+        routed = [t.net for t in made_log if t not in removed]
+        if net.NetName == "B" and "A" in routed:
+            raise ValueError("net 'B': the obstacles disconnect start from end")
+        if net.NetName == "C" and "C" in routed:
+            raise AssertionError("routed twice without removing")
+        t = SimpleNamespace(net=net.NetName)
+        made_log.append(t)
+        return [t]
+    monkeypatch.setattr(route_order, "_groups", lambda ns: (nets[:1], nets[1:]))
+    monkeypatch.setattr(routing, "route_net", fake_route_net)
+    monkeypatch.setattr(trace, "remove_trace", lambda t: removed.append(t))
+    made, failed = route_order.route_nets(nets)
+    assert failed == {}
+    assert [t.net for t in made] == ["L1", "B", "A", "C"]        # the failed one early
+    assert [t.net for t in removed] == ["C", "A", "L1"]           # the first pass undone
+    # when the retry is no better, the first order is routed again and kept
+    made_log.clear(), removed.clear()
+
+    def always_b_fails(net, *a, **k):
+        if net.NetName == "B":
+            raise ValueError("net 'B': no way")
+        t = SimpleNamespace(net=net.NetName)
+        made_log.append(t)
+        return [t]
+    monkeypatch.setattr(routing, "route_net", always_b_fails)
+    made, failed = route_order.route_nets(nets)
+    assert list(failed) == ["B"] and [t.net for t in made] == ["L1", "A", "C"]
+    assert len(removed) == 6

@@ -102,7 +102,9 @@ def unchanged(inputs):
 
 
 def map_args(inputs, out, *extra):
-    return ["map", inputs["step"], "--out", out, "--mesh-size", "4"] + list(extra)
+    # uniform: the file sizes the limits below are chosen for
+    return ["map", inputs["step"], "--out", out, "--mesh-size", "4", "--uniform-mesh"] + \
+        list(extra)
 
 
 def calibrate_args(inputs, *extra):

@@ -19,7 +19,7 @@ LAYERS = ["conductor", "dielectric", "bridges", "conductive_adhesive", "structur
 STEM = "Panel_forming_setup"
 FILES = sorted(["%s.dxf" % STEM, "%s.svg" % STEM, "%s-proof.pdf" % STEM,
                 "%s-placement.csv" % STEM, "%s-dispense.csv" % STEM, "%s-formed.step" % STEM]
-               + ["%s-%s.gbr" % (STEM, n) for n in LAYERS if n != "dielectric"])
+               + ["%s-%s.gbr" % (STEM, n) for n in LAYERS if n not in ("dielectric", "bridges")])
 HEADS = {".dxf": "  0\nSECTION", ".svg": "<?xml", ".pdf": "%PDF-", ".step": "ISO-10303-21;",
          ".gbr": "G04 iMold print layer", ".csv": ""}
 
