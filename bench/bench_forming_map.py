@@ -6,7 +6,9 @@ Writes raw results to bench/out/results.json (and meshes to bench/out/meshes/); 
 bench/RESULTS.md come from its printout.
 
 Cases (lengths in mm): "cap" = hemisphere R50 without base, boundary="free";
-"sheet" = hemisphere R50 on a 200x200 flat skirt, boundary="clamped" (frame fixed flat).
+"sheet" = hemisphere R50 on a 200x200 flat skirt, boundary="clamped" (frame fixed flat);
+"ico" (size "163k" only) = issue 10's regular cap: trimesh icosphere R50, subdivisions 7, the
+faces with centroid z > 0, in trimesh's vertex order, boundary="free" (SuperLU's MMD cliff).
 Every measurement runs in its own subprocess (peak memory = that process's ru_maxrss):
   mesh      gmsh directly (bench-local code, OCC kernel, Frontal-Delaunay, uniform size h)
   pipeline  ImoldWorkbench.app.tessellation.tessellate_mold on a Part mold (the real FreeCAD path)
@@ -15,6 +17,10 @@ Every measurement runs in its own subprocess (peak memory = that process's ru_ma
             reaches our final energy within 1e-6 relative
   flatmesh  FreeCAD's FaceUnwrapper.findFlatNodes under /usr/bin/python3 (numpy 1.24)
   profile   stage-by-stage timing of our solver (validation, operator, factorisation, iteration)
+  fc        ours (alpha=0) in FreeCAD's own interpreter, /usr/bin/python3 after `import FreeCAD`
+            (which puts AdditionalPythonPackages on sys.path, as the GUI and freecadcmd do):
+            Debian numpy 1.24 / scipy 1.10, the sparse backend it finds (cholespy when installed)
+  fc_superlu  the same with IMOLD_SPARSE_BACKEND=superlu (the fallback without cholespy)
 Energies of every method are evaluated with our own function
 map_energy(jacobians_from(G, uv), local_targets(J, 0), areas), so they compare directly.
 """
@@ -43,8 +49,9 @@ TOL = 1e-8
 MESH_SIZE = {
     "cap": {"10k": 1.9, "100k": 0.60, "1M": 0.19},
     "sheet": {"10k": 3.3, "100k": 1.05, "1M": 0.33},
+    "ico": {"163k": 7},              # icosphere subdivisions, not a length
 }
-BOUNDARY = {"cap": "free", "sheet": "clamped"}
+BOUNDARY = {"cap": "free", "sheet": "clamped", "ico": "free"}
 
 
 def peak_rss_mb():
@@ -123,6 +130,21 @@ def gmsh_mesh(case, h):
     return V, F, t_gen, time.perf_counter() - t0
 
 
+def icosphere_cap(subdivisions, radius=RADIUS):
+    """Issue 10's regular cap: trimesh's icosphere, faces with centroid z > 0, trimesh's order."""
+    import numpy as np
+    import trimesh
+    t0 = time.perf_counter()
+    m = trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    F = F[V[F].mean(axis=1)[:, 2] > 0]
+    used = np.unique(F)
+    remap = np.full(len(V), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    dt = time.perf_counter() - t0
+    return V[used], remap[F], dt, dt
+
+
 def mesh_path(case, size):
     return os.path.join(MESHES, f"{case}_{size}.npz")
 
@@ -133,7 +155,7 @@ def worker_mesh(a):
     h = MESH_SIZE[a.case][a.size]
     gen, tot = [], []
     for _ in range(a.repeats):
-        V, F, tg, tt = gmsh_mesh(a.case, h)
+        V, F, tg, tt = icosphere_cap(h) if a.case == "ico" else gmsh_mesh(a.case, h)
         gen.append(tg)
         tot.append(tt)
     TriMesh(V, F)  # the benchmark mesh must be a valid disk
@@ -189,6 +211,12 @@ def our_energy(V, F, uv):
 
 def worker_ours(a):
     import numpy as np
+    if a.backend:
+        os.environ["IMOLD_SPARSE_BACKEND"] = a.backend
+    if a.fc_env:
+        # FreeCAD's own interpreter: importing FreeCAD puts AdditionalPythonPackages on sys.path.
+        from ImoldWorkbench.app.freecad_env import ensure_freecad
+        ensure_freecad()
     from ImoldWorkbench.Solver import solve_forming_map
     V, F = _load(a.case, a.size)
     base_rss = peak_rss_mb()
@@ -207,7 +235,8 @@ def worker_ours(a):
                      "loop_s": stamps[-1] - stamps[0] + per_it if stamps else float("nan")})
     best = min(runs, key=lambda r: r["total_s"])
     rss = peak_rss_mb()
-    uvp = os.path.join(OUT, f"uv_ours_{a.case}_{a.size}_a{a.alpha:g}.npy")
+    tag = ("_fc" if a.fc_env else "") + (f"_{a.backend}" if a.backend else "")
+    uvp = os.path.join(OUT, f"uv_ours{tag}_{a.case}_{a.size}_a{a.alpha:g}.npy")
     np.save(uvp, fm.uv)
     res = dict(best)
     res.update({"alpha": a.alpha, "iterations": int(fm.iterations), "converged": bool(fm.converged),
@@ -216,7 +245,9 @@ def worker_ours(a):
                 "init": fm.init, "fixed": [int(i) for i in np.atleast_1d(fm.fixed)[:1]],
                 "n_fixed": int(len(np.atleast_1d(fm.fixed))),
                 "all_total_s": [r["total_s"] for r in runs], "peak_rss_mb": rss,
-                "rss_after_load_mb": base_rss, "uv_path": uvp})
+                "rss_after_load_mb": base_rss, "uv_path": uvp,
+                "python": sys.executable, "numpy": np.__version__,
+                "scipy": __import__("scipy").__version__})
     return res
 
 
@@ -378,8 +409,8 @@ def worker_profile(a):
     free[idx] = False
     fi = np.flatnonzero(free)
     Kff = tic("slice K_ff, K_fc", lambda: (K[fi][:, fi], K[:, idx]))[0]
-    fact = tic("factorise K_ff (" + ("cholmod" if _has_cholmod() else "SuperLU") + ")",
-               lambda: M._Factorised(Kff))
+    fact = tic("factorise K_ff", lambda: M._Factorised(Kff))
+    st["backend"] = fact.backend
     base_rhs = -(K[:, idx][fi] @ pos)
     J = M.jacobians_from(G, uv0)
     T = M.local_targets(J, 0.0)
@@ -392,11 +423,7 @@ def worker_profile(a):
     J = tic("iter: jacobians G @ uv", lambda: M.jacobians_from(G, uv))
     T = tic("iter: local targets (polar)", lambda: M.local_targets(J, 0.0))
     tic("iter: energy", lambda: M.map_energy(J, T, areas))
-    try:
-        lu = fact._lu
-        st["factor_nnz_L+U"] = int(lu.L.nnz + lu.U.nnz)
-    except AttributeError:
-        pass
+    st["factor_nnz"] = fact.fill()        # nnz(L) (Cholesky) or nnz(L+U) (SuperLU)
     # cProfile of one full solve: where the time goes inside solve_forming_map.
     import cProfile
     import io
@@ -421,14 +448,6 @@ def worker_profile(a):
     st["n_free"] = int(len(fi))
     st["peak_rss_mb"] = peak_rss_mb()
     return st
-
-
-def _has_cholmod():
-    try:
-        import sksparse.cholmod  # noqa: F401
-        return True
-    except ImportError:
-        return False
 
 
 WORKERS = {"mesh": worker_mesh, "pipeline": worker_pipeline, "ours": worker_ours,
@@ -511,7 +530,7 @@ def main_driver(args):
             print(f"  gmsh (bench-local): {mm['triangles']} triangles, {mm['vertices']} vertices;"
                   f" generate {fmt_t(mm['gmsh_generate_s'])}, with orient "
                   f"{fmt_t(mm['gmsh_total_s'])}", flush=True)
-            if args.pipeline and ("pipeline" not in r or args.remesh):
+            if args.pipeline and case != "ico" and ("pipeline" not in r or args.remesh):
                 r["pipeline"] = run_worker("pipeline", case=case, size=size, repeats=reps)
             pp = r.get("pipeline")
             if pp and "error" not in pp:
@@ -554,6 +573,23 @@ def main_driver(args):
                           flush=True)
                     print(f"  ratio ours/libigl: total {o['total_s'] / g['total_s']:.3f}, "
                           f"per iteration {o['per_iter_s'] / g['per_iter_s']:.3f}", flush=True)
+                save()
+            for meth, bk in (("fc", ""), ("fc_superlu", "superlu")):
+                if meth not in args.methods:
+                    continue
+                kw = dict(backend=bk) if bk else {}
+                r["ours_" + meth] = run_worker("ours", python=FC_PY, case=case, size=size,
+                                               repeats=reps, alpha=0.0, fc_env=1,
+                                               max_iterations=args.max_iterations, **kw)
+                f = r["ours_" + meth]
+                if "error" not in f:
+                    v = r.get("ours", {})
+                    vs = f"; FreeCAD/venv {f['total_s'] / v['total_s']:.2f}" \
+                        if "total_s" in v else ""
+                    print(f"  FreeCAD's interpreter ({f['backend']}): total {fmt_t(f['total_s'])}"
+                          f" = setup {fmt_t(f['setup_s'])} + {f['iterations']} it x "
+                          f"{fmt_t(f['per_iter_s'])}; E = {f['energy']:.9g}; peak "
+                          f"{f['peak_rss_mb']:.0f} MB{vs}", flush=True)
                 save()
             if "flatmesh" in args.methods and size != "1M":
                 fr = run_worker("flatmesh", python=FC_PY, case=case, size=size,
@@ -616,6 +652,23 @@ def print_summary(results, sizes, cases):
             row += [f"{o['energy']:.6g}" if ok(o) else "n/a", f"{g['energy']:.6g}" if ok(g) else "n/a",
                     f"{fm['energy']:.6g}" if ok(fm) and "energy" in fm else "n/a"]
             print("| " + " | ".join(row) + " |")
+    if any(f"ours_{m}" in results.get(f"{c}_{s}", {}) for c in cases for s in sizes
+           for m in ("fc", "fc_superlu")):
+        print("\n| case | tris | venv (backend) | FreeCAD's interpreter (backend) | ratio | "
+              "FreeCAD, SuperLU | ratio | E venv | E FreeCAD | E SuperLU |")
+        print("|" + "---|" * 10)
+        for case in cases:
+            for size in sizes:
+                r = results.get(f"{case}_{size}", {})
+                v, f, u = (r.get(k, {}) for k in ("ours", "ours_fc", "ours_fc_superlu"))
+                cell = lambda d: f"{fmt_t(d['total_s'])} ({d['backend']})" \
+                    if "total_s" in d else "n/a"  # noqa: E731
+                ratio = lambda d: f"{d['total_s'] / v['total_s']:.2f}" \
+                    if "total_s" in d and "total_s" in v else "n/a"  # noqa: E731
+                en = lambda d: f"{d['energy']:.9g}" if "energy" in d else "n/a"  # noqa: E731
+                print(f"| {case} {size} | {r.get('mesh', {}).get('triangles', '?')} | {cell(v)} | "
+                      f"{cell(f)} | {ratio(f)} | {cell(u)} | {ratio(u)} | {en(v)} | {en(f)} | "
+                      f"{en(u)} |")
     print("\nTargets:")
     for case in cases:
         for size in sizes:
@@ -661,6 +714,8 @@ def main():
     ap.add_argument("--pin", type=int)
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--relax-weight", type=float, default=0.95)
+    ap.add_argument("--backend", default="", help="worker ours: IMOLD_SPARSE_BACKEND")
+    ap.add_argument("--fc-env", type=int, default=0, help="worker ours: import FreeCAD first")
     a = ap.parse_args()
     if ROOT not in sys.path:
         sys.path.insert(0, ROOT)

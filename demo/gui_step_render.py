@@ -26,9 +26,17 @@ COLOURS = (("trace", (0.85, 0.55, 0.15)), ("pad", (0.75, 0.75, 0.78)),
 
 
 def body(r):
-    import Import
-    doc = FreeCAD.newDocument("FormedCircuitSTEP")
-    Import.insert(STEP, doc.Name)
+    import ImportGui              # what File > Import runs (Import.insert crashes FreeCAD 0.20.2
+    doc = FreeCAD.newDocument("FormedCircuitSTEP")   # on any STEP of several products)
+    # one object per STEP product, named as in the file (FreeCAD's default merges a compound
+    # into one shape); the user's setting is put back afterwards
+    params = FreeCAD.ParamGet("User parameter:BaseApp/Preferences/Mod/Import/hSTEP")
+    had = params.GetBool("ReadShapeCompoundMode", True)
+    params.SetBool("ReadShapeCompoundMode", False)
+    try:
+        ImportGui.insert(STEP, doc.Name)
+    finally:
+        params.SetBool("ReadShapeCompoundMode", had)
     doc.recompute()
     parts = [o for o in doc.Objects if o.isDerivedFrom("Part::Feature") and o.Shape.Faces]
     names = sorted(o.Label for o in parts)

@@ -6,8 +6,9 @@
 #   bash tools/install.sh demo|test  ... then run `make demo|test` (for machines without make)
 #
 # Steps: 1. apt packages (FreeCAD 0.20.2 and friends)  2. venv .venv from /usr/bin/python3 with
-# --system-site-packages  3. pip install -r requirements.txt  4. pure-Python packages for FreeCAD's
-# own interpreter (AdditionalPythonPackages)  5. link the repo into FreeCAD's user Mod folder.
+# --system-site-packages  3. pip install -r requirements.txt  4. packages for FreeCAD's own
+# interpreter (AdditionalPythonPackages: trimesh, networkx, cholespy)  5. link the repo into
+# FreeCAD's user Mod folder.
 set -euo pipefail
 
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -62,26 +63,27 @@ fi
 STAMP="$VENV/.imold-requirements.sha256"
 REQ_SUM="$(sha256sum "$REPO/requirements.txt" | cut -d' ' -f1)"
 if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$REQ_SUM" ] \
-        || ! "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, shapely, ezdxf, reportlab, gerbonara" 2>/dev/null; then
+        || ! "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, cholespy, shapely, ezdxf, reportlab, gerbonara" 2>/dev/null; then
     log "pip install -r requirements.txt (first time: several minutes, about 1.8 GB)"
     "$VENV/bin/python" -m pip install --disable-pip-version-check -q -r "$REPO/requirements.txt"
-    "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, shapely, ezdxf, reportlab, gerbonara"
+    "$VENV/bin/python" -c "import numpy, scipy, pytest, igl, trimesh, networkx, cadquery, sksparse.cholmod, cholespy, shapely, ezdxf, reportlab, gerbonara"
     echo "$REQ_SUM" > "$STAMP"
 else
     log "pip requirements: up to date"
 fi
 
-# 4. pure-Python packages for FreeCAD's interpreter (never numpy & co: --no-deps) ---------------
+# 4. packages for FreeCAD's interpreter (pure Python, and cholespy's self-contained wheel;
+#    never numpy & co: --no-deps) ------------------------------------------------------------
 FC_REQ="$REPO/requirements-freecad.txt"
 FC_STAMP="$FC_PKGS/.imold-requirements.sha256"
 FC_SUM="$(sha256sum "$FC_REQ" | cut -d' ' -f1)"
 if [ "$(cat "$FC_STAMP" 2>/dev/null || true)" != "$FC_SUM" ] \
-        || ! /usr/bin/python3 -c "import sys; sys.path.insert(0, '$FC_PKGS'); import trimesh, networkx" 2>/dev/null; then
+        || ! /usr/bin/python3 -c "import sys; sys.path.insert(0, '$FC_PKGS'); import trimesh, networkx, cholespy" 2>/dev/null; then
     log "pip install --no-deps --target $FC_PKGS"
     mkdir -p "$FC_PKGS"
     "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --upgrade \
         --target "$FC_PKGS" -r "$FC_REQ"
-    /usr/bin/python3 -c "import sys; sys.path.insert(0, '$FC_PKGS'); import trimesh, networkx"
+    /usr/bin/python3 -c "import sys; sys.path.insert(0, '$FC_PKGS'); import trimesh, networkx, cholespy"
     echo "$FC_SUM" > "$FC_STAMP"
 else
     log "FreeCAD AdditionalPythonPackages: up to date"

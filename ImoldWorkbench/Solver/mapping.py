@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from .linsolve import _Factorised, _SingularSystem  # noqa: F401 (public here too)
 from .locate import ClosestPoint3D, TriangleLocator2D
 from .mesh import MeshError, TriMesh, frame_basis, local_frames, sheet_coordinates
 
@@ -112,49 +112,6 @@ def map_energy(J, T, areas):
     """sum_t area_t ||J_t - T_t||_F^2 in mm^2."""
     d = J - T
     return float(np.sum(areas * np.einsum("tij,tij->t", d, d)))
-
-
-class _SingularSystem(RuntimeError):
-    """The sparse system could not be factorised or solved (exactly singular / non-finite)."""
-
-
-class _Factorised:
-    """A symmetric positive definite sparse matrix factorised once, solved many times.
-
-    Raises _SingularSystem when the matrix is numerically singular (SuperLU's "Factor is exactly
-    singular", a CHOLMOD failure that LU cannot rescue) or a solve returns non-finite values.
-    """
-
-    def __init__(self, A):
-        A = sp.csc_matrix(A)
-        self.backend = "superlu"
-        if not np.all(np.isfinite(A.data)):
-            raise _SingularSystem("the system matrix has non-finite entries")
-        try:
-            from sksparse.cholmod import CholmodError, cholesky  # optional, about 2x faster
-        except ImportError:
-            cholesky = None
-        if cholesky is not None:
-            try:
-                self._chol = cholesky(A)
-                self.backend = "cholmod"
-                return
-            except CholmodError:
-                pass  # e.g. numerically not positive definite: LU below still solves it
-        try:
-            self._lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                 options=dict(SymmetricMode=True))
-        except RuntimeError as exc:                # "Factor is exactly singular"
-            raise _SingularSystem(str(exc)) from exc
-
-    def solve(self, b):
-        if self.backend == "cholmod":
-            x = self._chol(b)
-        else:
-            x = self._lu.solve(np.asarray(b, dtype=float))
-        if not np.all(np.isfinite(x)):
-            raise _SingularSystem(f"the {self.backend} solve returned non-finite values")
-        return x
 
 
 def _degenerate_error(mesh, reason):
