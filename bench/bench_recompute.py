@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 """Benchmark: the kinds of FormingSetup recompute (issue 10, incremental recompute).
 
-Run:  .venv/bin/python bench/bench_recompute.py [--mesh-size 0.62] [--repeats 3]
+Run:  .venv/bin/python bench/bench_recompute.py [--mesh-size 0.4] [--repeats 3]
       /usr/bin/python3 bench/bench_recompute.py      (FreeCAD's own interpreter)
-On the demo housing (demo/demo_mold.py, 200 x 200 mm clamped sheet; mesh size 0.62 mm gives
-about 100k triangles): the first (full) recompute, then alternately alpha 0.2143 <-> 0.25
+On the demo housing (demo/demo_mold.py, 200 x 200 mm clamped sheet; the adaptive mesh at a
+finest size of 0.4 mm has about 85k triangles): the first (full) recompute, then alternately alpha 0.2143 <-> 0.25
 (re-solve on the saved mesh, warm start, the factorised system reused) and a thickness change
 (results only), each timed as the whole doc.recompute() and as SolveSeconds. Target: a
 re-solve < 0.3 s at 100k. Prints one table; the minimum of the repeats per kind.
@@ -28,7 +28,7 @@ FreeCAD = ensure_freecad()
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--mesh-size", type=float, default=0.62)
+    ap.add_argument("--mesh-size", type=float, default=0.4)
     ap.add_argument("--repeats", type=int, default=3)
     a = ap.parse_args()
     import numpy
