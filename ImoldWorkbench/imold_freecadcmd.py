@@ -2,9 +2,9 @@
 
     freecadcmd /path/to/ImoldWorkbench/imold_freecadcmd.py -- map MOLD.step --out design.FCStd
 
-Why this file (checked on freecadcmd 0.20.2):
-* freecadcmd does not exec a .py argument: it adds the file's folder to sys.path and *imports*
-  it as a module named after the file. A file named __main__.py is therefore never run (the
+Why this file (checked on freecadcmd 0.20.2 and 1.0):
+* freecadcmd 0.20.2 does not exec a .py argument: it adds the file's folder to sys.path and
+  *imports* it as a module named after the file (also under its package's name: handled). A file named __main__.py is therefore never run (the
   name resolves to the interpreter's existing __main__), hence this distinct name, and the
   work happens at import time when the module is imported under that top-level name.
 * Words after the script that start with "-" are rejected as unknown freecadcmd options unless
@@ -37,7 +37,10 @@ def _use_this_checkout():
     sys.path.insert(0, root)
 
 
-if __name__ == "imold_freecadcmd":
+# freecadcmd imports this file as a module of its name (0.20.2: "imold_freecadcmd"; 1.0 may
+# import it as a member of the package around it); run as a script it is __main__. Otherwise
+# freecadcmd would go on to open the CLI's words as documents and exit 0.
+if __name__ == "__main__" or __name__.split(".")[-1] == "imold_freecadcmd":
     _use_this_checkout()
     try:
         from ImoldWorkbench.cli import exit_process, main

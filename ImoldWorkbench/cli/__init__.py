@@ -164,4 +164,8 @@ def exit_process(code):
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
+    # freecadcmd 1.0 ends the process on SystemExit without Python's own clean-up: what is
+    # still buffered (the summary, when stdout is a pipe) would be lost
+    sys.stdout.flush()
+    sys.stderr.flush()
     sys.exit(code)

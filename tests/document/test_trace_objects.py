@@ -202,7 +202,8 @@ print(json.dumps(info))
     r = run_system_python(code, [design["path"]])
     assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads(r.stdout.strip().splitlines()[-1])
-    assert info["numpy"].startswith("1.")
+    # FreeCAD's own interpreter ran it (its numpy: Debian's, not the venv's pip one)
+    assert info["numpy"] == _system_numpy()
     wall, top = info["stored"]["Wall"], info["stored"]["Top"]
     assert wall[0] == "FAIL" and top[0] == "PASS"
     assert wall[1] == pytest.approx([0.9, 0.0, 0.0], abs=2 / 255)
@@ -481,3 +482,11 @@ def test_traces_stay_put_on_the_sheet_and_survive_sketch_edits(freecad):
         assert not sheet.getContents("A4") and sheet.get("C2") in ("FAIL", "PASS")
     finally:
         freecad.closeDocument(doc.Name)
+
+
+def _system_numpy():
+    """numpy's version in FreeCAD's own interpreter (/usr/bin/python3), asked separately."""
+    import subprocess
+    from conftest import SYSTEM_PYTHON
+    return subprocess.run([SYSTEM_PYTHON, "-c", "import numpy; print(numpy.__version__)"],
+                          capture_output=True, text=True, check=True).stdout.strip()

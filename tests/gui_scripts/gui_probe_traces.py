@@ -25,6 +25,12 @@ pump = fcgui_inside.pump
 dialogs = fcgui_inside.take_dialogs
 
 
+def _text(contents):
+    """A cell's contents as shown: FreeCAD 1.0 returns a string cell with its leading
+    apostrophe (the mark that keeps it from being read as a number or expression)."""
+    return contents[1:] if contents.startswith("'") else contents
+
+
 def of_type(doc, name):
     return [o for o in doc.Objects if type(getattr(o, "Proxy", None)).__name__ == name]
 
@@ -37,7 +43,7 @@ def sheet_rows(doc):
     rows = []
     r = 1
     while sh.getContents("A%d" % r):
-        rows.append([sh.getContents("%s%d" % (c, r)) for c in "ABCDEFGHIJKL"])
+        rows.append([_text(sh.getContents("%s%d" % (c, r))) for c in "ABCDEFGHIJKL"])
         r += 1
     return rows
 
