@@ -158,14 +158,22 @@ def exit_process(code):
     SIGINT/SIGTERM no longer changes its outcome (Python would die by the signal while it shuts
     FreeCAD down)."""
     if code == EXIT_INTERRUPTED:
-        sys.stdout.flush()
-        sys.stderr.flush()
+        _flush_streams()
         os._exit(code)
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
     # freecadcmd 1.0 ends the process on SystemExit without Python's own clean-up: what is
     # still buffered (the summary, when stdout is a pipe) would be lost
-    sys.stdout.flush()
-    sys.stderr.flush()
+    _flush_streams()
     sys.exit(code)
+
+
+def _flush_streams():
+    """Flush stdout and stderr where they exist and are open (a closed stdout is None)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):     # closed or broken: nothing more can reach it
+            pass
