@@ -26,7 +26,6 @@ The controller mold is not run by default: Debian's gmsh 4.8 aborts the process 
 
 import argparse
 import os
-import subprocess
 import sys
 import time
 
@@ -34,11 +33,12 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-MOLDS_DIR = os.path.join(HERE, "out", "molds")
 NAMES = ["car_panel", "band", "boss_box", "lip_dome"]
-for _p in (ROOT, os.path.join(ROOT, "demo")):
+for _p in (ROOT, os.path.join(ROOT, "demo"), HERE):
     if _p not in sys.path:
         sys.path.insert(0, _p)
+
+from mold_steps import ensure_step  # noqa: E402
 
 # demo/gui_demo.TRACES (that module runs inside the GUI): name, substrate points, smoothing.
 DEMO_TRACES = [
@@ -48,14 +48,6 @@ DEMO_TRACES = [
     ("TopWave", [(-26.0, -14.0), (-22.0, -5.0), (-26.0, 5.0), (-22.0, 14.0)], "FourPoint"),
     ("DomeTop", [(-8.0, -8.0), (8.0, 8.0)], "Sketch"),
 ]
-
-
-def ensure_step(name):
-    path = os.path.join(MOLDS_DIR, name + ".step")
-    if not os.path.exists(path):
-        subprocess.run([os.path.join(ROOT, ".venv", "bin", "python"),
-                        os.path.join(HERE, "molds.py"), "--out", MOLDS_DIR, name], check=True)
-    return path
 
 
 def load_mold(name):

@@ -73,12 +73,7 @@ def run():
     import ImoldWorkbench.api as imold
     from ImoldWorkbench.objects.net_lookup import nets_of
     doc = FreeCAD.newDocument("bench_components")
-    mold = doc.addObject("Part::Feature", "PanelMold")
-    mold.Shape = ime_panel.panel_shape()
-    setup = imold.make_forming_setup(doc, mold, sheet_width=ime_panel.SHEET[0],
-                                     sheet_height=ime_panel.SHEET[1],
-                                     mesh_size=ime_panel.MESH_SIZE)
-    doc.recompute()
+    _mold, setup = ime_panel.add_setup(doc)
     # the connector tail leaves the part at its front edge, where the designer puts it first;
     # the import keeps it there and places the other 29 parts
     fmap = imold.get_forming_map(setup)

@@ -17,26 +17,21 @@ memo proposed for mold_analysis.check_solid); "check_solid s" that check alone o
 """
 
 import os
-import subprocess
 import sys
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-MOLDS_DIR = os.path.join(HERE, "out", "molds")
 NAMES = ["controller", "car_panel", "band", "boss_box", "lip_dome"]
 TARGET_S = 0.2
 
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+for _p in (ROOT, HERE):
+    if _p not in sys.path:
+        sys.path.insert(0, _p)
+
+from mold_steps import ensure_step  # noqa: E402
 
 
-def ensure_step(name):
-    path = os.path.join(MOLDS_DIR, name + ".step")
-    if not os.path.exists(path):
-        subprocess.run([os.path.join(ROOT, ".venv", "bin", "python"),
-                        os.path.join(HERE, "molds.py"), "--out", MOLDS_DIR, name], check=True)
-    return path
 
 
 def _reference():

@@ -67,6 +67,22 @@ def panel_shape():
     return shape.Solids[0]
 
 
+def add_setup(doc, mesh_size=MESH_SIZE):
+    """The panel mold (a Part::Feature "PanelMold") and a FormingSetup on it in doc, with the
+    panel's clamped sheet, recomputed; (mold, setup). RuntimeError when the setup fails."""
+    import ImoldWorkbench.api as imold
+    mold = doc.addObject("Part::Feature", "PanelMold")
+    mold.Shape = panel_shape()
+    mold.Label = "IME panel mold (touch dome, drafted walls)"
+    setup = imold.make_forming_setup(doc, mold, sheet_width=SHEET[0], sheet_height=SHEET[1],
+                                     mesh_size=mesh_size)
+    setup.Label = "Panel forming setup"
+    doc.recompute()
+    if "Invalid" in setup.State or not setup.SolveStamp:
+        raise RuntimeError("panel forming setup failed: %s" % setup.StatusMessage)
+    return mold, setup
+
+
 def build(doc, gui_command=None):
     """Build the panel design in doc; returns (setup, summary dict). ``gui_command`` (the GUI's
     FreeCADGui.doCommand) records the user-level calls as a macro would; None runs them here."""
@@ -74,15 +90,7 @@ def build(doc, gui_command=None):
     import ImoldWorkbench.api as imold
     from ImoldWorkbench.objects import component
     from ImoldWorkbench.objects.net_lookup import nets_of
-    mold = doc.addObject("Part::Feature", "PanelMold")
-    mold.Shape = panel_shape()
-    mold.Label = "IME panel mold (touch dome, drafted walls)"
-    setup = imold.make_forming_setup(doc, mold, sheet_width=SHEET[0], sheet_height=SHEET[1],
-                                     mesh_size=MESH_SIZE)
-    setup.Label = "Panel forming setup"
-    doc.recompute()
-    if "Invalid" in setup.State or not setup.SolveStamp:
-        raise RuntimeError("panel forming setup failed: %s" % setup.StatusMessage)
+    _mold, setup = add_setup(doc)
     imported = imold.import_kicad_netlist(setup, NETLIST, clearance=CLEARANCE)
     doc.recompute()
     fmap = imold.get_forming_map(setup)

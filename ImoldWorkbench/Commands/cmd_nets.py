@@ -65,8 +65,7 @@ class ImportNetlist:
         if res.get("unplaced"):
             text += "; no passing spot for %s (placed anyway, see their checks)" % ", ".join(
                 res["unplaced"])
-        FreeCAD.Console.PrintMessage(text + "\n")
-        status(text)
+        status(text, log=True)
 
 
 class RouteNets:
@@ -104,8 +103,7 @@ class RouteNets:
             text += "; left unrouted: %s" % ", ".join(sorted(unroutable))
             for name, why in sorted(unroutable.items()):
                 FreeCAD.Console.PrintWarning("iMold: net %s not routed: %s\n" % (name, why))
-        FreeCAD.Console.PrintMessage(text + "\n")
-        status(text)
+        status(text, log=True)
 
 
 class SuggestPlacement:
@@ -138,8 +136,7 @@ class SuggestPlacement:
         else:
             text = "iMold: %d components placed, moved %.1f mm in total" % (
                 len(res), sum(r["moved_mm"] for r in res.values()))
-        FreeCAD.Console.PrintMessage(text + "\n")
-        status(text)
+        status(text, log=True)
 
 
 def register_commands():

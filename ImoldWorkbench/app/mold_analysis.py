@@ -45,13 +45,32 @@ def arr(v):
     return np.array([v.x, v.y, v.z], dtype=float)
 
 
-# Shapes check_solid accepted, newest last, with their solids: Shape.Volume takes 0.15-0.4 s on
-# a B-spline-rich mold (bench/molds.py's controller) and one tessellation validates the same
-# shape several times (tessellation, find_base_face, detect_undercuts, sheet_frame, the formed
-# shell). Holding a shape keeps its TShape alive, so isEqual (same TShape, location and
-# orientation) cannot mistake another shape for it.
-_CHECKED = []
-_CHECKED_KEEP = 4
+class ShapeMemo:
+    """A value computed per shape, kept for the last ``keep`` shapes: the same shape (isEqual:
+    the same TShape, location and orientation) gets it again without recomputing. Holding a
+    shape keeps its TShape alive, so no other shape can be mistaken for it. For what integrates
+    over a B-spline-rich mold (Shape.Volume, inertia: 0.1-0.4 s on bench/molds.py's
+    controller), asked for the same unchanged mold again and again."""
+
+    def __init__(self, keep=4):
+        self.keep = keep
+        self.items = []          # (shape, value), newest last
+
+    def get(self, shape, compute):
+        """compute(shape), or its value from the last time for the same shape (a compute that
+        raises stores nothing)."""
+        for seen, value in self.items:
+            if seen.isEqual(shape):
+                return value
+        value = compute(shape)
+        self.items.append((shape, value))
+        del self.items[:-self.keep]
+        return value
+
+
+# one tessellation validates the same shape several times (tessellation, find_base_face,
+# detect_undercuts, sheet_frame, the formed shell)
+_CHECKED = ShapeMemo()
 
 
 def check_solid(shape):
@@ -60,9 +79,10 @@ def check_solid(shape):
         raise TessellationError(f"mold must be a Part.Shape, got {type(shape).__name__}")
     if shape.isNull():
         raise TessellationError("mold shape is empty (null shape)")
-    for seen, solid in _CHECKED:
-        if seen.isEqual(shape):
-            return solid
+    return _CHECKED.get(shape, _single_solid)
+
+
+def _single_solid(shape):
     solids = shape.Solids
     if not solids:
         kind = shape.ShapeType
@@ -77,8 +97,6 @@ def check_solid(shape):
     if not solid.Volume > 0:
         raise TessellationError(f"mold solid has non-positive volume ({solid.Volume:.6g} mm^3); "
                                 "it is open or inside out")
-    _CHECKED.append((shape, solid))
-    del _CHECKED[:-_CHECKED_KEEP]
     return solid
 
 

@@ -19,6 +19,7 @@ def _row_pins(doc):
     """{pin name: (row key, index along the row, contact (2,), axis (2,))} of the connector
     rows of doc's components."""
     from ImoldWorkbench.objects.routing import row_contacts
+    from ImoldWorkbench.Solver.fanout import row_frame
     out = {}
     for comp in component.all_components(doc):
         try:
@@ -30,8 +31,8 @@ def _row_pins(doc):
             continue
         centres = component.pins(comp)
         names = ["%s.%s" % (comp.Reference, n) for n in row]
-        axis = np.subtract(centres[names[-1]], centres[names[0]])
-        axis = axis / max(float(np.hypot(*axis)), 1e-12)
+        contacts = np.array([centres[n] for n in names], dtype=float)
+        axis = row_frame(contacts, contacts.mean(axis=0))[1]     # first to last contact
         for i, name in enumerate(names):
             out[name] = (comp.Name, i, np.asarray(centres[name], dtype=float), axis)
     return out

@@ -22,6 +22,8 @@ import hashlib
 
 import numpy as np
 
+from ImoldWorkbench.app.mold_analysis import ShapeMemo
+
 MESH_PARAMETERS = ("BaseFace", "DrawDirection", "AllowUndercuts", "Boundary", "FrameMode",
                    "Margin", "SheetWidth", "SheetHeight", "MeshSize", "AdaptiveMesh")
 SOLVE_PARAMETERS = ("Alpha", "Tolerance", "MaxIterations")
@@ -67,25 +69,12 @@ def _value(v):
     return repr(v)
 
 
-_SIGNED = []          # (shape, signature) of the last shapes signed (newest last)
-
-
-def _signature(shape):
-    """shape_signature, reused for the same shape (isEqual: the same TShape, location and
-    orientation; a shape held here stays alive, so no other can be mistaken for it): volume
-    and inertia take 0.1-0.4 s on a B-spline-rich mold, and an unchanged mold is the rule."""
-    for seen, sig in _SIGNED:
-        if seen.isEqual(shape):
-            return sig
-    sig = shape_signature(shape)
-    _SIGNED.append((shape, sig))
-    del _SIGNED[:-4]
-    return sig
+_SIGNED = ShapeMemo()    # an unchanged mold (the rule) is not integrated again
 
 
 def mesh_key(shape, params):
     """sha1 of everything the tessellation depends on (params: read_parameters' dict)."""
-    h = hashlib.sha1(_signature(shape).encode())
+    h = hashlib.sha1(_SIGNED.get(shape, shape_signature).encode())
     for name in MESH_PARAMETERS:
         h.update(("%s=%s;" % (name, _value(params[name]))).encode())
     return h.hexdigest()

@@ -48,12 +48,7 @@ def panel(freecad, tmp_path_factory):
     import ime_panel
     sys.path.pop(0)
     doc = freecad.newDocument("fanout_routing")
-    mold = doc.addObject("Part::Feature", "PanelMold")
-    mold.Shape = ime_panel.panel_shape()
-    setup = imold.make_forming_setup(doc, mold, sheet_width=ime_panel.SHEET[0],
-                                     sheet_height=ime_panel.SHEET[1], mesh_size=3.0)
-    doc.recompute()
-    assert setup.SolveStamp, setup.StatusMessage
+    _mold, setup = ime_panel.add_setup(doc, mesh_size=3.0)
     u, v = imold.get_forming_map(setup).to_2d(np.array([[0.0, -55.0, 0.0]]))[0]
     imold.make_component(setup, "FFC_P1.00mm_N12", position=(float(u), float(v)),
                          reference="J1")

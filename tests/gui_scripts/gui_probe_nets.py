@@ -39,12 +39,7 @@ def body(r):
                     if tb.windowTitle() == "iMold nets" for a in tb.actions()]
     doc = FreeCAD.newDocument("GuiNets")
     gdoc = FreeCADGui.getDocument(doc.Name)
-    mold = doc.addObject("Part::Feature", "PanelMold")
-    mold.Shape = ime_panel.panel_shape()
-    setup = imold.make_forming_setup(doc, mold, sheet_width=ime_panel.SHEET[0],
-                                     sheet_height=ime_panel.SHEET[1],
-                                     mesh_size=ime_panel.MESH_SIZE)
-    doc.recompute()
+    mold, setup = ime_panel.add_setup(doc)
     pump(0.3)
     r["active_route_before"] = FreeCADGui.Command.get("Imold_RouteNets").isActive()
     r["active_import"] = FreeCADGui.Command.get("Imold_ImportNetlist").isActive()

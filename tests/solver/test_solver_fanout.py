@@ -12,7 +12,8 @@ from ImoldWorkbench.Solver.fanout import FedPart, fan_out_targets, row_frame
 from ImoldWorkbench.Solver.footprint import ffc_tail, place
 from ImoldWorkbench.Solver.placement import check_component, courtyards_overlap
 from ImoldWorkbench.Solver.safe_zones import NoPlacement, PlacementItem, place_components
-from test_solver_placement import TOP_Z, box_mold  # noqa: F401 (the mold)
+# the box mold's forming map and the footprint library, as the placement tests use them
+from test_solver_placement import TOP_Z, fmap, lib  # noqa: F401
 
 
 ROW = np.c_[np.arange(10.0) - 4.5, np.full(10, -50.0)]     # 10 contacts at 1 mm, along +x
@@ -67,19 +68,6 @@ def test_a_long_fan_widens_the_arc_to_fit_and_the_spread_bounds_it():
     with pytest.raises(ValueError, match=">= 0"):
         fan_out_targets(ROW, (0, 0), parts, depth=-1.0)
     assert fan_out_targets(ROW, (0, 0), [], depth=1.0) == {}
-
-
-@pytest.fixture(scope="module")
-def fmap():
-    from ImoldWorkbench.Solver import solve_forming_map
-    V, F = box_mold()
-    return solve_forming_map(V, F, alpha=0.2143, boundary="free")
-
-
-@pytest.fixture(scope="module")
-def lib():
-    fl = pytest.importorskip("ImoldWorkbench.app.footprint_library")
-    return fl.footprint
 
 
 def test_slide_moves_a_part_along_its_feed_not_across(fmap, lib):
