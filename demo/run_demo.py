@@ -178,6 +178,9 @@ def run_export_cli(fcstd, folder, manifest):
     return problems
 
 
+PLURAL = {"trace": "traces", "pad": "pads", "body": "bodies"}
+
+
 def run_step_render(manifest, panel):
     """Open the exported STEP in the FreeCAD GUI (a second reader: FreeCAD's STEP import, as a
     mechanical engineer would), render formed_circuit_step.png, and check that it holds one
@@ -203,7 +206,8 @@ def run_step_render(manifest, panel):
     if not problems:
         print("demo: %s opened in FreeCAD: %d products (%s), %d faces -> "
               "formed_circuit_step.png" % (os.path.relpath(step[0], REPO), result["products"],
-                                           ", ".join("%d %ss" % (got[k], k) for k in want),
+                                           ", ".join("%d %s" % (got[k], PLURAL[k])
+                                                     for k in want),
                                            result["faces"]))
     return problems
 
