@@ -42,16 +42,24 @@ def _gui_progress(steps, text):
 
 
 def make_calibration_mold(kind="pyramid", doc=None, name=None, **sizes):
-    """A parametric calibration mold (CalibrationMold; see calibration_kit for the sizes).
+    """A calibration mold (CalibrationMold; see calibration_kit for the sizes, mm).
 
-    With ``doc`` the mold is also inserted as a Part::Feature (one transaction), available as
+    With ``doc`` it is also inserted as a parametric CalibrationMold document object (its sizes
+    are properties; editing one rebuilds the solid on recompute; one transaction), available as
     ``mold.document_object``. Raises calibration_kit.KitError for bad sizes.
     """
     mold = _kit.CalibrationMold(kind, **sizes)
     mold.document_object = None
     if doc is not None:
-        mold.document_object = mold.insert(doc, name=name)
+        mold.document_object = insert_calibration_mold(doc, mold, name=name)
     return mold
+
+
+def insert_calibration_mold(doc, mold, name=None):
+    """Insert a CalibrationMold into doc as a parametric CalibrationMold object (Part::
+    FeaturePython, one transaction, its solid built); returns the document object."""
+    from ImoldWorkbench.objects.calibration_mold import make_calibration_mold_object
+    return make_calibration_mold_object(doc, mold, name=name)
 
 
 def make_print_pattern(mold=None, pitch=1.0, sheet=_kit.DEFAULT_SHEET, margin=None,
@@ -251,5 +259,5 @@ def __getattr__(name):
     return migrate.moved_attribute(__name__, name)
 
 
-__all__ = ["make_calibration_mold", "make_print_pattern", "calibrate", "formed_surface",
+__all__ = ["make_calibration_mold", "insert_calibration_mold", "make_print_pattern", "calibrate", "formed_surface",
            "materials", "save_material", "show_residuals", "objective_svg", "CalibrationError"]

@@ -6,7 +6,9 @@ flat modules were moved into layers (app/, objects/, viewproviders/, ...): this 
 old paths to the new ones through a ``sys.meta_path`` finder (the approach of FEM's
 femtools/migrate_app.py), installed when the ImoldWorkbench package is imported. A reopened
 object gets the new class; saved again, the file names the new path. It imports nothing of the
-project until an old name is asked for.
+project until an old name is asked for. A property whose meaning changed is migrated by its
+proxy when the file is opened, keyed on the proxy's saved state version (a Trace's Edges,
+0-based before version 2: objects/trace_edges.py).
 """
 
 import importlib

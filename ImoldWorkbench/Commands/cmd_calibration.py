@@ -10,11 +10,11 @@ the names are in COMMAND_NAMES.
 import FreeCAD
 import FreeCADGui
 
-from ImoldWorkbench.app.mold_shape import has_single_solid
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
 from ImoldWorkbench.gui.messages import message
-from ImoldWorkbench.gui.selection import is_calibration_mold, is_forming_setup, mold_candidates
+from ImoldWorkbench.gui.selection import (has_mold_candidate, is_calibration_mold,
+                                          is_forming_setup, mold_candidates, pattern_sources)
 
 CMD_INSERT_MOLD = "Imold_InsertCalibrationMold"
 CMD_EXPORT_PATTERN = "Imold_ExportPrintPattern"
@@ -41,7 +41,8 @@ class InsertCalibrationMold:
         return {"Pixmap": icon_path("CalibrationMold"), "MenuText": "Insert calibration mold",
                 "ToolTip": "Insert a parametric calibration mold (pyramid frustum or hemisphere "
                            "on a base plate with registration bumps) into the document, "
-                           "optionally exported as STEP for machining or 3D printing"}
+                           "optionally exported as STEP for machining or 3D printing; its "
+                           "sizes stay editable as properties"}
 
     def IsActive(self):
         return _no_dialog()
@@ -60,10 +61,12 @@ class ExportPrintPattern:
         return {"Pixmap": icon_path("PrintPattern"), "MenuText": "Export print pattern",
                 "ToolTip": "Write the calibration grid (numbered fiducials) for the selected "
                            "calibration mold or forming setup as DXF and SVG in sheet "
-                           "coordinates, with its node list as the 'before' CSV"}
+                           "coordinates, with its node list as the 'before' CSV (select one, "
+                           "or have a single calibration mold in the document)"}
 
     def IsActive(self):
-        return _no_dialog()
+        return _no_dialog() and len(pattern_sources(
+            FreeCAD.ActiveDocument, FreeCADGui.Selection.getSelection())) == 1
 
     def Activated(self):
         from ImoldWorkbench.taskpanels.task_print_pattern import PrintPatternPanel
@@ -71,13 +74,7 @@ class ExportPrintPattern:
         if doc is None:
             message("Open a document with a calibration mold first.")
             return
-        sel = [o for o in FreeCADGui.Selection.getSelection() if o.Document == doc]
-        src = [o for o in sel if is_calibration_mold(o) or is_forming_setup(o)]
-        if not src:
-            src = [o for o in sel if has_single_solid(o) and not o.isDerivedFrom("Mesh::Feature")]
-        if not sel:
-            cands = [o for o in doc.Objects if is_calibration_mold(o)]
-            src = cands if len(cands) == 1 else []
+        src = pattern_sources(doc, FreeCADGui.Selection.getSelection())
         if len(src) != 1:
             message("Select one calibration mold (see 'Insert calibration mold'), forming "
                     "setup or mold solid, then run 'Export print pattern'.")
@@ -90,10 +87,11 @@ class CalibrateMaterial:
         return {"Pixmap": icon_path("Calibrate"), "MenuText": "Calibrate material",
                 "ToolTip": "Fit the material parameter alpha to grid nodes measured before and "
                            "after forming over a calibration mold; show the residual map and "
-                           "save the material to the library"}
+                           "save the material to the library (needs a mold solid in the "
+                           "document)"}
 
     def IsActive(self):
-        return _no_dialog()
+        return _no_dialog() and has_mold_candidate(FreeCAD.ActiveDocument)
 
     def Activated(self):
         from ImoldWorkbench.taskpanels.task_calibrate import CalibrationPanel

@@ -304,7 +304,9 @@ class CalibrationMold:
         return self._part.copy()
 
     def insert(self, doc, name=None):
-        """Add the mold to a FreeCAD document as a Part::Feature (one transaction); returns it.
+        """Add the mold to a FreeCAD document as a fixed Part::Feature (one transaction); returns
+        it. The parametric object (sizes as properties) is api_calibration.
+        insert_calibration_mold, which the GUI and make_calibration_mold(doc=...) use.
 
         The object gets string properties CalibrationKind / CalibrationParameters (JSON) so the
         calibration can be re-derived from the document.

@@ -1,5 +1,5 @@
 """Sketch and wire geometry for traces: chaining sketch edges into one polyline, sampling arcs and
-splines, the substrate plane's placement, and selection names -> geometry indices.
+splines, the substrate plane's placement (selection names -> geometry indices: sketch_edge_names).
 
 Substrate coordinates are (u, v) mm in the plane of SubstrateMesh (its Placement maps local
 (u, v, 0) to the world). No document objects are created here.
@@ -46,8 +46,8 @@ def simplify_loop(p, tol=1e-6):
 
 
 def sketch_edges(sketch, indices):
-    """[(index, Part.Edge in sketch coordinates)] for the given geometry indices (None = all
-    non-construction edges)."""
+    """[(index, Part.Edge in sketch coordinates)] for the given 0-based geometry indices (None =
+    all non-construction edges). Messages name edges as sketch edit mode does (Edge<index+1>)."""
     geo = sketch.Geometry
     if indices is None or len(indices) == 0:
         indices = [i for i in range(len(geo)) if not sketch.getConstruction(i)]
@@ -57,26 +57,32 @@ def sketch_edges(sketch, indices):
     out = []
     for i in indices:
         if isinstance(i, bool) or int(i) != i or not 0 <= int(i) < len(geo):
-            raise ValueError("sketch '%s' has no edge %r (geometry indices 0..%d)"
-                             % (sketch.Label, i, len(geo) - 1))
+            raise ValueError("sketch '%s' has no edge %r (geometry index; Edge%s in sketch edit "
+                             "mode, which shows Edge1..Edge%d)"
+                             % (sketch.Label, i, int(i) + 1 if not isinstance(i, bool) and
+                                int(i) == i else "?", len(geo)))
         g = geo[int(i)]
         if not hasattr(g, "toShape") or type(g).__name__ == "Point":
-            raise ValueError("sketch '%s' geometry %d is a %s, not an edge"
-                             % (sketch.Label, i, type(g).__name__))
+            raise ValueError("sketch '%s' Edge%d (as numbered in sketch edit mode) is a %s, not "
+                             "an edge" % (sketch.Label, int(i) + 1, type(g).__name__))
         e = g.toShape()
         if e.Length <= 1e-9:
-            raise ValueError("sketch '%s' edge %d has zero length" % (sketch.Label, i))
+            raise ValueError("sketch '%s' Edge%d (as numbered in sketch edit mode) has zero "
+                             "length" % (sketch.Label, int(i) + 1))
         out.append((int(i), e))
     return out
 
 
-def geometry_names(indices):
-    """Sketch geometry indices as the Sketcher names them in edit mode (Edge<index + 1>)."""
+def geometry_names(indices, names=None):
+    """Sketch geometry indices as the user sees them: ``names`` (index -> text, e.g. the
+    3D view's Edge4 outside edit mode), else Sketcher's edit-mode names (Edge<index + 1>)."""
+    if names is not None:
+        return ", ".join(names.get(int(i), "Edge%d" % (int(i) + 1)) for i in indices)
     return ", ".join("Edge%d" % (int(i) + 1) for i in indices) + " (as numbered in sketch edit mode)"
 
 
-def chain_edges(edges, tol=CHAIN_TOL):
-    """Order and orient edges [(index, edge)] into one chain.
+def chain_edges(edges, tol=CHAIN_TOL, names=None):
+    """Order and orient edges [(index, edge)] into one chain (``names``: see geometry_names).
 
     Returns (chain [(index, edge, reversed)], closed). Raises ValueError naming edges that
     branch or do not connect. Endpoints are matched within ``tol`` mm (KD-tree, so wires of
@@ -117,7 +123,7 @@ def chain_edges(edges, tol=CHAIN_TOL):
         cur = P[j ^ 1]
         raise ValueError("trace edges %s are not connected to the chain ending at "
                          "(%.4f, %.4f) mm (sketch coordinates); make one connected chain or pick "
-                         "edges" % (geometry_names(rest), cur[0], cur[1]))
+                         "edges" % (geometry_names(rest, names), cur[0], cur[1]))
     closed = bool(np.linalg.norm(P[j ^ 1] - P[s0]) <= tol) and n > 1
     return chain, closed
 
@@ -217,10 +223,11 @@ def edge_points(edge, reverse, spacing):
     return arr[::-1] if reverse else arr
 
 
-def sketch_pattern(sketch, indices, smoothing, spacing):
+def sketch_pattern(sketch, indices, smoothing, spacing, names=None):
     """(points (k,3) in sketch coordinates, closed, chain indices): the polyline of the chained
-    edges (Sketch mode) or their vertices (FourPoint control points)."""
-    chain, closed = chain_edges(sketch_edges(sketch, indices))
+    edges (Sketch mode) or their vertices (FourPoint control points). indices are 0-based
+    geometry indices; ``names`` as in geometry_names (for messages)."""
+    chain, closed = chain_edges(sketch_edges(sketch, indices), names=names)
     if smoothing == "FourPoint":
         pts = []
         for _i, e, rev in chain:
@@ -290,39 +297,13 @@ def _dense_line(e, rev, spacing):
     return arr[::-1] if rev else arr
 
 
-def geometry_indices(sketch, subnames):
-    """Sketch geometry indices of selected sub-elements ("Edge3", ...) of a sketch's shape.
-
-    Shape edges exclude construction geometry, so they are matched to geometry by their
-    midpoints. No sub-elements -> [] (= all edges). Raises ValueError for a non-edge pick.
-    """
-    if not subnames:
-        return []
-    local = {}
-    pl = global_placement(sketch)
-    for i, g in enumerate(sketch.Geometry):
-        if sketch.getConstruction(i) or not hasattr(g, "toShape") or \
-                type(g).__name__ == "Point":
-            continue
-        e = g.toShape()
-        m = e.valueAt(0.5 * (e.FirstParameter + e.LastParameter))
-        local[i] = pl.multVec(m)
-    out = []
-    for name in subnames:
-        if not name.startswith("Edge"):
-            raise ValueError("select sketch edges (got %s)" % name)
-        k = int(name[4:]) - 1
-        edges = sketch.Shape.Edges
-        if not 0 <= k < len(edges):
-            raise ValueError("sketch '%s' has no %s" % (sketch.Label, name))
-        e = edges[k]
-        m = e.valueAt(0.5 * (e.FirstParameter + e.LastParameter))
-        best = min(local.items(), key=lambda kv: (kv[1] - m).Length, default=None)
-        if best is None or (best[1] - m).Length > 1e-6:
-            raise ValueError("cannot match %s of sketch '%s' to its geometry" % (name, sketch.Label))
-        if best[0] not in out:
-            out.append(best[0])
-    return out
+def geometry_indices(sketch, subnames, edit_mode=False):
+    """0-based sketch geometry indices of selected sub-elements ("Edge3", ...): edit_mode says
+    whether they were picked in Sketcher's edit mode (geometry numbers) or not (the sketch
+    Shape's edges, construction excluded); see app.sketch_edge_names. No sub-elements -> []
+    (= all edges). Raises ValueError for a pick that is not a printable edge."""
+    from ImoldWorkbench.app.sketch_edge_names import selected_geometry
+    return selected_geometry(sketch, subnames, edit_mode)
 
 
 def sketch_polyline(sketch, points2d, closed=False):

@@ -21,6 +21,27 @@ def mold_candidates(doc):
             and not o.isDerivedFrom("Mesh::Feature") and has_single_solid(o)]
 
 
+def has_mold_candidate(doc):
+    """doc holds at least one object usable as a mold (stops at the first: IsActive asks often)."""
+    return doc is not None and any(
+        not is_forming_setup(o) and not o.isDerivedFrom("Mesh::Feature") and has_single_solid(o)
+        for o in doc.Objects)
+
+
+def pattern_sources(doc, selected):
+    """What 'Export print pattern' can act on: the selected calibration molds or forming setups,
+    else the selected mold solids, else (nothing selected) the document's only calibration
+    mold; a list (one item = something to act on)."""
+    sel = [o for o in selected if o.Document == doc]
+    src = [o for o in sel if is_calibration_mold(o) or is_forming_setup(o)]
+    if not src:
+        src = [o for o in sel if has_single_solid(o) and not o.isDerivedFrom("Mesh::Feature")]
+    if not sel:
+        cands = [o for o in doc.Objects if is_calibration_mold(o)]
+        src = cands if len(cands) == 1 else []
+    return src
+
+
 def _solid_count(obj):
     shape = getattr(obj, "Shape", None)
     try:

@@ -9,9 +9,10 @@ COMPONENT = "Imold::Component"
 NET = "Imold::Net"
 SAFE_ZONE_OVERLAY = "Imold::SafeZoneOverlay"
 PRINT_LAYER = "Imold::PrintLayer"
+CALIBRATION_MOLD = "Imold::CalibrationMold"
 
 ALL_TYPES = (FORMING_SETUP, INK, TRACE, REPORT, RESIDUAL_MAP, COMPONENT, NET, SAFE_ZONE_OVERLAY,
-             PRINT_LAYER)
+             PRINT_LAYER, CALIBRATION_MOLD)
 
 
 def type_of(obj):

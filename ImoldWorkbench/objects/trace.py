@@ -1,7 +1,8 @@
 """Trace (Part::FeaturePython): a conductive line printed on the substrate, its 3D wire on the
 formed part, strain, width, resistance and the ink's failure rules.
 
-A trace links a FormingSetup and a substrate sketch (edge indices) or carries its own 2D pattern
+A trace links a FormingSetup and a substrate sketch (``Edges``: numbered as in sketch edit mode,
+see trace_edges) or carries its own 2D pattern
 (``Pattern2D``, made by make_trace_on_part). On recompute: chain the sketch edges, optionally
 four-point subdivide, attach the nodes on the substrate mesh D, evaluate them on S (its Shape =
 the 3D polyline through the nodes), strain/width/resistance, failure rules. Results as
@@ -11,9 +12,10 @@ Part::Feature child (``HotSpotMarkers``). Each trace is one row of the iMold rep
 
 Substrate coordinates are the raw points of SubstrateMesh, (u, v, 0) in mm; a substrate sketch
 is placed with SubstrateMesh.Placement so that sketch coordinates are (u, v).
-A bad input (trace off the sheet, zero-length edge, sketch off the substrate plane, width <= 0,
-bad ink table, level outside 0..8) raises ValueError naming the problem; the previous results
-stay untouched (FreeCAD marks the trace invalid).
+A bad input (trace off the sheet, a deleted or zero-length edge, sketch off the substrate plane,
+width <= 0, level outside 0..8) is refused by make_* with a ValueError naming it; met on
+recompute it makes Status ERROR with the reason in Reasons and one line in the report view (no
+traceback): the older numbers stay, marked Stale, and the wire turns grey.
 """
 
 import json
@@ -28,7 +30,7 @@ from ImoldWorkbench.app.properties import add_properties
 from ImoldWorkbench.app.sketch_geometry import (global_placement, shape_points, sketch_pattern,
                                                 to_substrate)
 from ImoldWorkbench.app.units import to_mm
-from ImoldWorkbench.objects import object_types, report
+from ImoldWorkbench.objects import object_types, report, trace_edges
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 from ImoldWorkbench.objects.stored_map import get_forming_map, is_forming_setup
 from ImoldWorkbench.objects.ink import default_ink, ink_from_object
@@ -36,18 +38,17 @@ from ImoldWorkbench.objects.trace_pins import check_pins, link_pin_components, s
 
 FreeCAD = ensure_freecad()
 
-STATE_VERSION = 1
+STATE_VERSION = 2           # 2: Edges in sketch edit-mode numbers (1-based); 1 was 0-based
 SMOOTHING_MODES = ["Sketch", "FourPoint"]
 PIN_SNAP_MODES = ["Centre", "Edge"]
 PASS_COLOR = (0.0, 0.67, 0.0)
 FAIL_COLOR = (0.9, 0.0, 0.0)
+STALE_COLOR = (0.55, 0.55, 0.55)    # a trace in ERROR: its wire is from an earlier recompute
 TRACE_PARAMETERS = [
     # (type, name, group, tooltip, default)
     ("App::PropertyLink", "Setup", "Trace", "The FormingSetup whose map the trace lies on", None),
     ("App::PropertyLink", "Sketch", "Trace", "Substrate sketch holding the trace's edges", None),
-    ("App::PropertyIntegerList", "Edges", "Trace",
-     "Indices into the sketch's Geometry (chained in order of connection); empty = all "
-     "non-construction edges", None),
+    ("App::PropertyIntegerList", "Edges", "Trace", trace_edges.EDGES_TOOLTIP, None),
     ("App::PropertyVectorList", "Pattern2D", "Trace",
      "Substrate polyline (u, v, 0) in mm, used when no Sketch is linked (make_trace_on_part)", None),
     ("App::PropertyBool", "Closed", "Trace", "Pattern2D is a closed loop", False),
@@ -88,7 +89,10 @@ TRACE_RESULTS = [
     ("App::PropertyFloat", "InkThickness3DMin", "Ink PrintThickness x InkThicknessRatioMin, um"),
     ("App::PropertyFloat", "Resistance2D", "Resistance as printed, ohm (R0)"),
     ("App::PropertyFloat", "Resistance3D", "Predicted resistance after forming, ohm"),
-    ("App::PropertyString", "Status", "PASS or FAIL (empty until computed)"),
+    ("App::PropertyString", "Status", "PASS, FAIL or ERROR (Reasons says why; empty until "
+     "computed)"),
+    ("App::PropertyBool", "Stale", "True when Status is ERROR: the numbers, wire and hot spots are "
+     "from the last successful recompute, not the design as it is now"),
     ("App::PropertyStringList", "Reasons", "Why the trace fails"),
     ("App::PropertyVectorList", "HotSpots", "Hot-spot locations on the part (mm)"),
     ("App::PropertyVectorList", "HotSpots2D", "Hot-spot locations on the substrate (u,v,0)"),
@@ -144,11 +148,23 @@ class Trace(ProxyBase):
         self.last_error = None      # exception of the last failed recompute
         self.last_result = None
 
+    def loads(self, state):
+        super().loads(state)
+        self.saved_version = trace_edges.saved_version(state)
+
     def onDocumentRestored(self, obj):
         self.init_runtime()
         add_properties(obj, TRACE_PARAMETERS, TRACE_RESULTS)
         obj.setEditorMode("PinComponents", 1)
+        self._setting_edges = True      # the file's indices are right for its sketch
+        try:
+            moved = trace_edges.migrate_edges(obj, getattr(self, "saved_version", STATE_VERSION))
+        finally:
+            self._setting_edges = False
+        self.saved_version = STATE_VERSION
         self.capture_edge_tags(obj)
+        if moved:
+            obj.purgeTouched()          # the same edges under their new numbers
         restore_hooks.restored(obj)
 
     def onChanged(self, obj, prop):
@@ -161,37 +177,24 @@ class Trace(ProxyBase):
         """Remember the Sketcher geometry tags of the trace's edges, so that deleting a sketch
         edge (which renumbers the others) is detected instead of the trace silently following
         a neighbour. FreeCAD 0.20 renews tags when a file is loaded (they survive undo/redo
-        and edits), so they are captured again on restore, when the saved indices are right."""
-        self.edge_tags = None
-        sk = getattr(obj, "Sketch", None)
-        idx = list(getattr(obj, "Edges", []) or [])
-        if sk is None or not idx:
-            return
-        geo = sk.Geometry
-        if all(0 <= i < len(geo) for i in idx):
-            self.edge_tags = [geo[i].Tag for i in idx]
+        and edits), so they are captured again on restore, when the saved numbers are right."""
+        self.edge_tags = trace_edges.edge_tags(obj)
 
     def edge_indices(self, obj):
-        """The trace's sketch geometry indices now (None = all non-construction edges),
+        """The trace's 0-based sketch geometry indices now (None = all non-construction edges),
         following renumbering; ValueError naming the problem when an edge was deleted."""
-        idx = list(obj.Edges)
+        idx = trace_edges.property_indices(obj)
         if not idx:
             return None
         tags = getattr(self, "edge_tags", None)
         if not tags or len(tags) != len(idx):
             self.capture_edge_tags(obj)
             return idx
-        where = {g.Tag: i for i, g in enumerate(obj.Sketch.Geometry)}
-        gone = [k for k, t in enumerate(tags) if t not in where]
-        if gone:
-            raise ValueError("trace '%s': %d of its %d edges were deleted from sketch '%s'; "
-                             "pick its edges again (the trace's Edges property) or delete the "
-                             "trace" % (obj.Label, len(gone), len(idx), obj.Sketch.Label))
-        now = [where[t] for t in tags]
+        now = trace_edges.follow_renumbering(obj, tags)
         if now != idx:
             self._setting_edges = True
             try:
-                obj.Edges = now
+                trace_edges.set_property_indices(obj, now)
             finally:
                 self._setting_edges = False
         return now
@@ -256,10 +259,15 @@ class Trace(ProxyBase):
         try:
             try:
                 out = self.compute(obj)
-            except Exception as exc:
+            except ValueError as exc:      # the design's problem (InkError too): say so, once
+                self.last_error = exc
+                self.write_error(obj, exc)
+                return
+            except Exception as exc:       # a bug: FreeCAD's traceback helps more
                 self.last_error = exc
                 raise
             self.last_error = None
+            self._said = None
             self.last_result = out
             self.write(obj, out)
         finally:
@@ -267,6 +275,28 @@ class Trace(ProxyBase):
             # after them: the sheet is rewritten once when this document's recompute ends,
             # failed traces included.
             report.request_refresh(obj.Document)
+
+    def write_error(self, obj, exc):
+        """Status ERROR with the reason, the older results marked Stale (grey wire, no hot-spot
+        spheres) and one line in the report view."""
+        import Part
+        reason = " ".join(str(exc).split())
+        obj.Status = "ERROR"
+        obj.Reasons = [reason]
+        obj.Stale = True
+        # every edge grey (not an empty list: the view keeps a per-edge colour list it has)
+        edges = 0 if obj.Shape.isNull() else len(obj.Shape.Edges)
+        obj.StrainColors = [STALE_COLOR] * edges
+        obj.StatusColor = STALE_COLOR
+        marker = obj.HotSpotMarkers
+        if marker is not None:
+            marker.Shape = Part.Shape()
+            marker.purgeTouched()
+        own = "trace '%s': " % obj.Label
+        line = reason[len(own):] if reason.startswith(own) else reason
+        if getattr(self, "_said", None) != line:      # once per error, not every recompute
+            self._said = line
+            FreeCAD.Console.PrintError("iMold: trace '%s' is in error: %s\n" % (obj.Label, line))
 
     def write(self, obj, out):
         import Part
@@ -298,6 +328,7 @@ class Trace(ProxyBase):
         obj.Resistance3D = float(res.resistance3d)
         obj.Status = out["status"]
         obj.Reasons = list(out["reasons"])
+        obj.Stale = False
         hot = out["hotspots"]
         obj.HotSpots = [V(*h["point3d"]) for h in hot]
         obj.HotSpots2D = [V(h["point2d"][0], h["point2d"][1], 0) for h in hot]
@@ -391,8 +422,10 @@ def _create_trace(setup, name, width, props, fill):
 
 
 def make_trace(setup, sketch, edges=None, width=1.0, name="Trace", **properties):
-    """Create a Trace on `setup` from sketch edges (indices into sketch.Geometry; None = all
-    non-construction edges, which must form one chain). Properties: Width/width (mm), Ink/ink
+    """Create a Trace on `setup` from sketch edges: 0-based indices into sketch.Geometry (as
+    Sketcher's Python API numbers geometry) and/or sketch edit-mode names ("Edge5" = index 4);
+    None = all non-construction edges, which must form one chain. The trace's Edges property
+    shows them as edit-mode numbers (index 4 -> 5). Properties: Width/width (mm), Ink/ink
     (Ink object; default the document's first ink or the EXAMPLE ink), Smoothing ("Sketch" or
     "FourPoint"), Levels (0..8), Window (mm), SampleSpacing (mm), ResistanceBudget (ohm).
     The sketch and edges are checked (chain, plane) before anything is created. Not recomputed:
@@ -400,7 +433,7 @@ def make_trace(setup, sketch, edges=None, width=1.0, name="Trace", **properties)
     if sketch is None or not sketch.isDerivedFrom("Sketcher::SketchObject"):
         raise ValueError("make_trace needs a Sketcher sketch, got %r"
                          % (getattr(sketch, "Label", sketch),))
-    edge_list = None if edges is None else [int(i) for i in edges]
+    edge_list = trace_edges.geometry_list(edges)
     smoothing = properties.get("Smoothing", properties.get("smoothing", "Sketch"))
     spacing = to_mm(properties.get("SampleSpacing", properties.get("sample_spacing", 0.5)))
     pts, _closed, _ = sketch_pattern(sketch, edge_list, smoothing, max(spacing, 1e-3))
@@ -408,7 +441,7 @@ def make_trace(setup, sketch, edges=None, width=1.0, name="Trace", **properties)
 
     def fill(obj):
         obj.Sketch = sketch
-        obj.Edges = edge_list or []
+        trace_edges.set_property_indices(obj, edge_list or [])
     return _create_trace(setup, name, width, properties, fill)
 
 
@@ -467,6 +500,8 @@ def _trace_error(t):
     err = getattr(getattr(t, "Proxy", None), "last_error", None)
     if err is not None:
         return " ".join(str(err).split())
+    if getattr(t, "Status", "") == "ERROR":         # saved so (a reopened file)
+        return (list(t.Reasons) or ["recompute failed"])[0]
     state = list(getattr(t, "State", []) or [])
     if "Invalid" in state or "Error" in state:
         try:

@@ -2,9 +2,10 @@
 (defaults from app.calibration_kit), registration bumps and an optional STEP export path.
 
 OK checks the sizes first (the kit names an impossible one), then runs one doCommand sequence
-calling ImoldWorkbench.api.make_calibration_mold (macro-recordable) inside one transaction,
-aborted and taken back on error. The mold object lives in the console as ``_imold_mold``.
-Lengths in mm.
+calling ImoldWorkbench.api.make_calibration_mold and api_calibration.insert_calibration_mold
+(macro-recordable) inside one transaction, aborted and taken back on error. The document gets a
+parametric CalibrationMold (objects/calibration_mold.py: the sizes are its properties, edited
+in the property editor). The kit's mold lives in the console as ``_imold_mold``. Lengths in mm.
 """
 
 import FreeCADGui
@@ -19,6 +20,7 @@ from ImoldWorkbench.gui.panel_widgets import (VAR_MOLD, OkCancelPanel, close_dia
                                               path_row, spin, undo_partial_edit,
                                               with_wait_cursor)
 from ImoldWorkbench.gui.selection import is_calibration_mold
+from ImoldWorkbench.objects.calibration_mold import TOOLTIPS
 
 SIZE_LABELS = {
     "base": "Pyramid base side", "top": "Pyramid top side", "height": "Pyramid height",
@@ -52,6 +54,9 @@ class InsertCalibrationMoldPanel(OkCancelPanel):
             deg = n.endswith("_deg")
             w = spin(default, 0.0, 1e4, 2, 1.0 if not deg else 0.5, " deg" if deg else " mm")
             label = QtGui.QLabel(SIZE_LABELS.get(n, n))
+            tip = TOOLTIPS.get(n, "")
+            w.setToolTip(tip)
+            label.setToolTip(tip)
             lay.addRow(label, w)
             self.sizes[n] = (label, w)
         self.registration = QtGui.QCheckBox("Registration bumps")
@@ -61,11 +66,14 @@ class InsertCalibrationMoldPanel(OkCancelPanel):
         lay.addRow(self.registration)
         self.step = QtGui.QLineEdit()
         self.step.setPlaceholderText("optional: also write the mold as STEP")
+        self.step.setToolTip("Optional: a .step file to write the mold to (for machining or 3D "
+                             "printing), written before the mold enters the document")
         self.step_row = path_row(self.step, "Export calibration mold as STEP",
                                  "STEP (*.step *.stp)", save=True)
         lay.addRow("STEP file", self.step_row)
         note = QtGui.QLabel("Defaults suit a 12 x 12 inch (304.8 mm) sheet. The mold's base "
-                            "face is on z = 0, centred on the origin.")
+                            "face is on z = 0, centred on the origin. Its sizes stay editable "
+                            "in its properties (the solid follows on recompute).")
         note.setWordWrap(True)
         lay.addRow(note)
         self.kind.currentIndexChanged.connect(self._sync)
@@ -111,11 +119,12 @@ class InsertCalibrationMoldPanel(OkCancelPanel):
         # The STEP file is written before the mold enters the document, so a failed export
         # changes nothing; insert() is all-or-nothing itself.
         lines = ["import ImoldWorkbench.api as imold_api",
+                 "import ImoldWorkbench.api_calibration as imold_cal",
                  "%s = imold_api.make_calibration_mold(%r, %s)" % (VAR_MOLD, kind, args)]
         if step:
             lines.append("%s.export_step(%r)" % (VAR_MOLD, step))
-        lines += ["%s.document_object = %s.insert(App.getDocument(%r))"
-                  % (VAR_MOLD, VAR_MOLD, self.doc.Name),
+        lines += ["%s.document_object = imold_cal.insert_calibration_mold(App.getDocument(%r), "
+                  "%s)" % (VAR_MOLD, self.doc.Name, VAR_MOLD),
                   "App.getDocument(%r).recompute()" % self.doc.Name]
         before = set(o.Name for o in self.doc.Objects)
         undo_count = len(self.doc.UndoNames)

@@ -344,15 +344,15 @@ def test_bad_input_is_named_and_changes_nothing(design):
             api.make_trace(setup, off, None, width=1.0)
     finally:
         doc.removeObject(off.Name)
-    # A trace running off the sheet: the trace is marked invalid with the location, check()
+    # A trace running off the sheet: Status ERROR with the location (no traceback), check()
     # lists it as ERROR, the other traces are unaffected.
     k = sk.addGeometry(Part.LineSegment(V(0, -40, 0), V(0, -120, 0)), False)
     doc.recompute()
     t = api.make_trace(setup, sk, [k], width=1.0, name="OffSheet")
     try:
         doc.recompute()
-        assert "Invalid" in t.State
-        assert t.Status == ""                                     # nothing written
+        assert t.Status == "ERROR" and t.Stale and t.Length3D.Value == 0   # no numbers
+        assert "leaves the substrate: point 1 at (0.0000, -120.0000) mm" in t.Reasons[0]
         rep = api.check(doc)
         row = [r for r in rep["traces"] if r["name"] == "OffSheet"][0]
         assert row["status"] == "ERROR"
@@ -471,9 +471,11 @@ def test_traces_stay_put_on_the_sheet_and_survive_sketch_edits(freecad):
 
         sk.delGeometry(i_extra)            # renumbers Wall's and Top's edges
         doc.recompute()
-        assert list(wall.Edges) == [i_wall - 1] and list(top.Edges) == [i_top - 1]
+        # Edges in edit-mode numbers: geometry index i_wall - 1 is Edge<i_wall>
+        assert list(wall.Edges) == [i_wall] and list(top.Edges) == [i_top]
         assert wall.Status == "FAIL" and top.Status == "PASS"
-        assert "Invalid" in extra.State
+        assert extra.Status == "ERROR" and extra.Stale and "Invalid" not in extra.State
+        assert "were deleted from sketch" in extra.Reasons[0]
         assert "were deleted from sketch" in extra.Proxy.last_error.args[0]
         sheet = report_object(doc).Sheet
         status = {sheet.get("B%d" % r): sheet.get("C%d" % r) for r in (2, 3, 4)}

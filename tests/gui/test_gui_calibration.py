@@ -55,10 +55,39 @@ def test_each_command_has_its_own_icon(gui):
     assert t == {"count": 3, "null": 0, "distinct_pairs": True}
 
 
-def test_calibrate_without_mold_is_refused(gui):
+def test_calibrate_without_mold_is_greyed_out(gui):
     c = gui["calibrate_empty"]
-    assert not c["panel_open"]
-    assert len(c["dialogs"]) == 1 and "no mold solid" in c["dialogs"][0]["text"]
+    assert c["active"] == {"Imold_InsertCalibrationMold": True,
+                           "Imold_ExportPrintPattern": False, "Imold_CalibrateMaterial": False}
+    assert not c["panel_open"] and c["dialogs"] == []
+    assert gui["parametric"]["active_after_insert"] == {"Imold_ExportPrintPattern": True,
+                                                        "Imold_CalibrateMaterial": True}
+
+
+def test_inserted_mold_is_parametric(gui):
+    """The panel's mold is a CalibrationMold whose sizes are properties with tooltips; an edit
+    rebuilds it (one Undo step each), a size that does not fit leaves the solid and says why in
+    one report-view line, and Undo brings the inserted sizes back."""
+    p = gui["parametric"]
+    assert p["type"] == "Imold::CalibrationMold" and p["typeid"] == "Part::FeaturePython"
+    assert p["radius"] == 35.0 and p["plate"] == 140.0 and p["hidden_base"]
+    assert p["drawn"] and p["view_proxy"] == "ViewProviderCalibrationMold"
+    assert len(p["tips"]) == 12 and all(len(t) > 20 for t in p["tips"].values()), p["tips"]
+    e, b, u = p["edit"], p["bad"], p["undone"]
+    assert e["status"] == "OK" and e["params"]["radius"] == 30.0
+    assert e["volume"] == pytest.approx(p["expected_volume_r30"], rel=1e-6)
+    assert b["status"].startswith("ERROR: the hemisphere") and b["params"]["radius"] == 30.0
+    assert b["volume"] == pytest.approx(e["volume"], rel=1e-12) and "Invalid" not in b["state"]
+    lines = [ln for ln in b["report"].splitlines() if ln.strip()]
+    assert len(lines) == 1 and "calibration mold" in lines[0] and "does not fit" in lines[0]
+    assert "Traceback" not in b["report"] and b["dialogs"] == []
+    assert p["undo_added"] == 2
+    assert u["radius"] == 35.0 and u["volume"] == pytest.approx(u["vol0"], rel=1e-9)
+    r = gui["reopen_mold"]
+    assert r["type"] == "Imold::CalibrationMold" and r["status"] == "OK"
+    assert r["drawn"] and r["view_proxy"] == "ViewProviderCalibrationMold"
+    assert r["vol_saved"] == pytest.approx(u["vol0"], rel=1e-9)
+    assert r["vol_edit"] == pytest.approx(p["expected_volume_r30"], rel=1e-6)
 
 
 def test_insert_mold_panel(gui):

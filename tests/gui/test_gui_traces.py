@@ -65,7 +65,7 @@ def test_moving_the_displayed_substrate_does_not_move_traces(gui):
 def test_deleting_a_sketch_edge_or_a_trace_keeps_the_others_and_the_report_right(gui):
     e = gui["edge_deleted"]
     t = e["traces"]
-    assert "Invalid" in t["Skirt"]["state"]
+    assert t["Skirt"]["status"] == "ERROR" and t["Skirt"]["state"] == ["Up-to-date"]
     assert t["Corner"]["status"] == "FAIL" and t["Top"]["status"] == "PASS"
     assert t["Corner"]["state"] == t["Top"]["state"] == ["Up-to-date"]
     by_label = {row[1]: row[2] for row in e["sheet"][1:]}

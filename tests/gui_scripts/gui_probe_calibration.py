@@ -86,10 +86,13 @@ def body(r):
     fcgui_inside.pump(0.3)
     FreeCADGui.Selection.clearSelection()
 
-    # 0. Calibrate with no mold in the document: a message, no panel
+    # 0. Calibrate / export pattern with no mold in the document: greyed out; run anyway (a
+    #    shortcut cannot, FreeCAD checks isActive first) nothing opens
+    active = {n: FreeCADGui.Command.get(n).isActive()
+              for n in (cc.CMD_INSERT_MOLD, cc.CMD_EXPORT_PATTERN, cc.CMD_CALIBRATE)}
     FreeCADGui.runCommand(cc.CMD_CALIBRATE)
     fcgui_inside.pump(0.3)
-    r["calibrate_empty"] = {"dialogs": dialogs(),
+    r["calibrate_empty"] = {"dialogs": dialogs(), "active": active,
                             "panel_open": bool(FreeCADGui.Control.activeDialog())}
 
     # 1. Insert calibration mold: a hemisphere too big for its plate is refused, then a good one
@@ -124,17 +127,18 @@ def body(r):
     bad_step["folder_step_written"] = os.path.exists(OUT + ".step")
     # 1b. a failure after the mold entered the document (here: forced in insert) takes it out
     #     again, Undo entry included
-    real_insert = kit.CalibrationMold.insert
+    import ImoldWorkbench.api_calibration as cal_api
+    real_insert = cal_api.insert_calibration_mold
 
-    def failing_insert(self, doc, name=None):
-        real_insert(self, doc, name)
+    def failing_insert(doc, mold, name=None):
+        real_insert(doc, mold, name)
         raise RuntimeError("forced failure after the insert")
-    kit.CalibrationMold.insert = failing_insert
+    cal_api.insert_calibration_mold = failing_insert
     p.step.setText("")
     try:
         click_ok()
     finally:
-        kit.CalibrationMold.insert = real_insert
+        cal_api.insert_calibration_mold = real_insert
     bad_step["late_failure"] = {"dialogs": dialogs(), "objects": len(doc.Objects) - n0,
                                 "undo_added": len(doc.UndoNames) - undo_ins,
                                 "panel_open": bool(FreeCADGui.Control.activeDialog())}
@@ -165,6 +169,65 @@ def body(r):
         s.read(step)
         r["insert"]["step_solids"] = len(s.Solids)
         r["insert"]["step_volume"] = s.Volume
+
+    # 1c. the mold is parametric: a size edited as in the property editor (one transaction)
+    #     rebuilds it; a size that does not fit says why and keeps the solid; Undo restores
+    from ImoldWorkbench.objects import object_types
+    param = {"type": object_types.type_of(mold), "typeid": mold.TypeId,
+             "drawn": bool(mold.ViewObject.isVisible()),
+             "view_proxy": type(mold.ViewObject.Proxy).__name__,
+             "radius": mold.Radius.Value, "plate": mold.Plate.Value,
+             "tips": {n: mold.getDocumentationOfProperty(n) for n in mold.PropertiesList
+                      if mold.getGroupOfProperty(n) == "Calibration mold"},
+             "hidden_base": "Hidden" in mold.getEditorMode("Base"),
+             "active_after_insert": {n: FreeCADGui.Command.get(n).isActive()
+                                     for n in (cc.CMD_EXPORT_PATTERN, cc.CMD_CALIBRATE)}}
+    undo_p = len(doc.UndoNames)
+    vol0 = mold.Shape.Volume
+    for key, radius in (("edit", 30.0), ("bad", 90.0)):
+        log0 = len(report_text())
+        doc.openTransaction("Edit radius")
+        mold.Radius = radius
+        doc.recompute()
+        doc.commitTransaction()
+        fcgui_inside.pump(0.2)
+        param[key] = {"volume": mold.Shape.Volume, "status": mold.Status,
+                      "state": list(mold.State), "params": json.loads(mold.CalibrationParameters),
+                      "report": report_text()[log0:], "dialogs": dialogs()}
+    param["undo_added"] = len(doc.UndoNames) - undo_p
+    doc.undo()
+    doc.undo()
+    doc.recompute()
+    param["undone"] = {"radius": mold.Radius.Value, "volume": mold.Shape.Volume, "vol0": vol0,
+                       "status": mold.Status}
+    param["expected_volume_r30"] = kit.expected_volume(kit.mold_parameters(
+        "hemisphere", radius=30.0, plate=PLATE))
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(mold)
+    docks = {d.objectName(): d for d in mw.findChildren(QtGui.QDockWidget)}
+    if "Report view" in docks:
+        docks["Report view"].setVisible(False)
+    if "Combo View" in docks and hasattr(mw, "resizeDocks"):
+        mw.resizeDocks([docks["Combo View"]], [470], QtCore.Qt.Horizontal)
+    gview = FreeCADGui.getDocument(doc.Name).ActiveView
+    gview.viewIsometric()
+    gview.fitAll()
+    style = mold.ViewObject.SelectionStyle
+    mold.ViewObject.SelectionStyle = "BoundBox"      # the solid in its colour, not highlighted
+    fcgui_inside.pump(0.5)
+    for tree in mw.findChildren(QtGui.QTreeView):     # whole property names in the shot
+        m = tree.model()
+        if tree.isVisible() and m is not None and m.rowCount() and \
+                m.index(0, 0).data() == "Base":
+            tree.setColumnWidth(0, 190)
+    fcgui_inside.pump(0.5)
+    props_png = os.path.join(OUT, "calibration_mold_properties.png")
+    subprocess.run(["import", "-window", "root", props_png], timeout=60, check=False)
+    mold.ViewObject.SelectionStyle = style
+    if "Report view" in docks:
+        docks["Report view"].setVisible(True)
+    param["props_png"] = props_png
+    r["parametric"] = param
 
     # 2. Export print pattern for the selected mold: pitch 2 mm on a 200 x 200 sheet
     FreeCADGui.Selection.clearSelection()
@@ -474,6 +537,16 @@ def body(r):
     doc = FreeCAD.openDocument(fcstd)
     fcgui_inside.pump(1.0)
     ro = doc.getObject(rname)
+    rm = doc.getObject(mold_name)
+    vol_saved = rm.Shape.Volume
+    rm.Radius = 30.0
+    doc.recompute()
+    r["reopen_mold"] = {"type": object_types.type_of(rm), "radius": 30.0,
+                        "view_proxy": type(rm.ViewObject.Proxy).__name__,
+                        "vol_saved": vol_saved, "vol_edit": rm.Shape.Volume,
+                        "status": rm.Status, "state": list(rm.State)}
+    rm.Radius = RADIUS
+    doc.recompute()
     r["reopen"] = {"residual_map": is_residual_map(ro), "type": ro.TypeId,
                    "facets": ro.Mesh.CountFacets,
                    "colors": len(getattr(ro, "FaceColors", []) or []),
@@ -483,6 +556,8 @@ def body(r):
         if o.ViewObject is not None:
             o.ViewObject.Visibility = o.Name in (rname, mold_name)
     doc.getObject(mold_name).ViewObject.Transparency = 60
+    fcgui_inside.pump(0.2)
+    r["reopen_mold"]["drawn"] = bool(doc.getObject(mold_name).ViewObject.isVisible())
     view = FreeCADGui.ActiveDocument.ActiveView
     view.viewIsometric()
     view.fitAll()
