@@ -107,7 +107,8 @@ class ExportFiles:
                            "changed)"}
 
     def IsActive(self):
-        return FreeCAD.ActiveDocument is not None
+        doc = FreeCAD.ActiveDocument
+        return doc is not None and any(is_forming_setup(o) for o in doc.Objects)
 
     def Activated(self):
         from PySide import QtGui

@@ -145,6 +145,7 @@ def test_unwritable_target_gives_a_message_and_writes_nothing(gui):
 
 def test_no_forming_setup_gives_a_message_and_no_dialog(gui):
     n = gui["nosetup"]
+    assert gui["active_export_nosetup"] is False      # greyed; a macro or shortcut still gets the message
     assert n["folder_asked"] == [] and n["folder_exists"] is False
     assert len(n["dialogs"]) == 1 and "needs a forming setup" in n["dialogs"][0]["text"]
     assert n["after"] == n["before"]

@@ -81,11 +81,18 @@ def steps_added(before, after):
     return None
 
 
-def run_export(doc, folder):
+def run_export(doc, folder, direct=False):
+    """The Export files command on doc; ``direct`` calls its Activated() as a macro or a
+    shortcut bound elsewhere may, past the greyed menu entry (runCommand skips an inactive
+    command)."""
     before, log0 = doc_state(doc), len(report_text())
     del FOLDER_CALLS[:]
     answer_folder(folder)
-    FreeCADGui.runCommand("Imold_ExportFiles")
+    if direct:
+        from ImoldWorkbench.Commands.cmd_print import ExportFiles
+        ExportFiles().Activated()
+    else:
+        FreeCADGui.runCommand("Imold_ExportFiles")
     pump(0.5)
     return {"before": before, "after": doc_state(doc), "status_bar": status_bar(),
             "dialogs": dialogs(), "folder_asked": list(FOLDER_CALLS),
@@ -247,7 +254,8 @@ def body(r):
     other.recompute()
     pump(0.3)
     r["active_new_nosetup"] = FreeCADGui.Command.get("Imold_NewPrintLayer").isActive()
-    r["nosetup"] = run_export(other, os.path.join(OUT, "export_nosetup"))
+    r["active_export_nosetup"] = FreeCADGui.Command.get("Imold_ExportFiles").isActive()
+    r["nosetup"] = run_export(other, os.path.join(OUT, "export_nosetup"), direct=True)
     r["nosetup"]["folder_exists"] = os.path.exists(os.path.join(OUT, "export_nosetup"))
     FreeCAD.closeDocument(other.Name)
     r["dialogs_end"] = dialogs()
