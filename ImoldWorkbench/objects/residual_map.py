@@ -1,7 +1,8 @@
 """Calibration residual map (Mesh::FeaturePython, ResidualMap proxy): one small octahedron per
 measured node, coloured by its residual (blue 0 -> red max_mm), made by show_residuals.
 
-Its mesh and colours are set once: nothing to compute, so a recompute leaves the display (and
+The colour bar in the 3D view (gui/result_bars) reads its range, MaxResidual (mm). Its mesh and
+colours are set once: nothing to compute, so a recompute leaves the display (and
 its per-face colour binding) alone. In the GUI the restore hook gives a reopened map its view
 provider and binds its colours again.
 """
@@ -65,6 +66,11 @@ def show_residuals(doc, result, name="CalibrationResiduals", size=None):
         obj.Label = f"{name} {mold}"
         obj.Mesh = fcmesh.mesh_from_arrays(V, F)
         fcmesh.set_face_colors(obj, np.repeat(fcmesh.colormap(r, 0.0, result.max_mm), 8, axis=0))
+        if "MaxResidual" not in obj.PropertiesList:
+            obj.addProperty("App::PropertyLength", "MaxResidual", "Residuals",
+                            "Residual shown red (mm; blue is 0): the colour bar's range")
+            obj.setEditorMode("MaxResidual", 1)
+        obj.MaxResidual = float(result.max_mm)
         # nothing left to compute (a recompute would only rebuild the display)
         obj.purgeTouched()
         objs.append(obj)

@@ -4,8 +4,10 @@ show_safe_zones(setup, package, rotation) puts two Mesh::FeaturePython objects (
 proxy, Type "Imold::SafeZoneOverlay") in the document: exact copies of the setup's
 SubstrateMesh (same Placement) and FormedMesh, coloured per vertex by the safe-zone margin of
 placement_queries.safe_zone_map (the footprint's centre at that vertex, so both copies share
-one colour per vertex: FormedMesh and SubstrateMesh have the same points in the same order),
-and a legend strip with labels below the substrate.
+one colour per vertex: FormedMesh and SubstrateMesh have the same points in the same order).
+Their colour scale is a bar fixed on the 3D view's screen (gui/result_bars.safe_zone_spec: the
+scale below, labelled fails, -1, 0 limit, +1) while an overlay is shown; files from before it
+carry legend objects (Legend, LegendLabels), hidden on recompute and deleted on opening.
 
 Colour scale (margin = the smallest normalised slack over the placement rules: >= 0 passes,
 at most +1; -1 where the courtyard leaves the sheet; unbounded below, e.g. -3.5 for 9 % strain
@@ -20,7 +22,7 @@ Per-vertex colours blend across a triangle, so the drawn boundary is within one 
 map's.
 
 One pair per setup: a second call writes new data into the same objects (toggling is cheap);
-hide_safe_zones hides the pair and its legend, remove_safe_zones deletes them. An overlay links
+hide_safe_zones hides the pair, remove_safe_zones deletes them. An overlay links
 its Setup, so a new solve recomputes it (execute). Drawing over the result meshes without
 z-fighting is display only (a polygon offset in the view provider, see
 viewproviders/view_safe_zone_overlay.py); the geometry is the meshes' own, so a click on an
@@ -49,8 +51,6 @@ PASS_STOPS = ((0.0, (1.0, 0.95, 0.0)), (0.5, (0.6, 0.85, 0.0)), (1.0, (0.0, 0.65
 COLOR_SCALE = ("margin m (smallest normalised slack over the rules) at the package centre: "
                "fails (m < 0) orange just below 0, red at -1, very dark red towards -infinity; "
                "passes (m >= 0) yellow at 0 (the limit) to green at +1")
-LEGEND_BANDS = 32          # even: no band straddles 0
-LEGEND_TEXT_RGB = (0.0, 0.0, 0.0)
 
 PARAMETERS = [
     # (type, name, group, tooltip, default)
@@ -69,8 +69,9 @@ RESULTS = [
     ("App::PropertyFloat", "MinMargin", "Smallest margin over the vertices"),
     ("App::PropertyFloat", "MaxMargin", "Largest margin over the vertices"),
     ("App::PropertyString", "ColorScale", "What the colours mean"),
-    ("App::PropertyLink", "Legend", "Colour scale strip (substrate overlay only)"),
-    ("App::PropertyLinkList", "LegendLabels", "Legend labels: title, fails, -1, 0, +1"),
+    # read only to delete the legend objects of files from before the screen colour bar
+    ("App::PropertyLink", "Legend", "Colour scale strip of older versions (unused)"),
+    ("App::PropertyLinkList", "LegendLabels", "Legend labels of older versions (unused)"),
 ]
 
 
@@ -169,9 +170,8 @@ class SafeZoneOverlay(ProxyBase):
     def execute(self, obj):
         """A new solve of the setup (or an edited Package / Rotation): copy and colour again."""
         fill(obj)
-        if obj.Surface == "Substrate" and obj.Legend is not None:
-            for o in _update_legend(obj, obj.Setup, obj.Package, float(obj.Rotation)):
-                o.purgeTouched()
+        from ImoldWorkbench.app.legend import hide_legacy_legend
+        hide_legacy_legend(obj)       # a file from before the screen colour bar
 
     def onDocumentRestored(self, obj):
         self.init_runtime()
@@ -219,38 +219,7 @@ def fill(obj):
     return zones
 
 
-# ------------------------------------------------------------------------------ legend
-
-def legend_layout(bounds):
-    """A horizontal strip below the sheet bounds (umin, umax, vmin, vmax), substrate mm (the
-    setup's own stretch legend stands right of the sheet), and the label anchors below it at
-    scale positions -1 (fails), -0.5 (margin -1), 0 (the limit), +1; the title beyond its right
-    end, where its text runs away from the strip in top and isometric views."""
-    umin, umax, vmin, vmax = bounds
-    size = max(umax - umin, vmax - vmin)
-    h = 0.04 * size
-    v0 = vmin - 0.08 * size - h
-    low_v = v0 - 0.05 * size
-    at = lambda t: umin + (umax - umin) * (t + 1.0) / 2.0      # noqa: E731
-    return {"origin": (umin, v0), "length": umax - umin, "height": h,
-            "worst": (at(-1.0), low_v), "minus1": (at(-0.5), low_v), "zero": (at(0.0), low_v),
-            "high": (at(1.0), low_v), "title": (umax + 0.04 * size, v0 + 0.5 * h)}
-
-
-def legend_strip(u0, v0, length, height, bands=LEGEND_BANDS):
-    """Horizontal strip of bands quads: (V (2*(bands+1),3), F (2*bands,3), scale position t of
-    each face (2*bands,) at its band's centre, -1 left to +1 right); counter-clockwise seen
-    from +w."""
-    u = u0 + length * np.arange(bands + 1) / bands
-    low = np.column_stack([u, np.full(bands + 1, v0), np.zeros(bands + 1)])
-    high = np.column_stack([u, np.full(bands + 1, v0 + height), np.zeros(bands + 1)])
-    V = np.vstack([low, high])
-    i = np.arange(bands)
-    a, b, c, d = i, i + 1, i + bands + 2, i + bands + 1
-    F = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    centre = -1.0 + 2.0 * (i + 0.5) / bands
-    return V, F, np.r_[centre, centre]
-
+# ------------------------------------------------------------------------------ scale
 
 def margin_of_position(t):
     """The margin at scale position t (inverse of scale_position; -1 -> -infinity)."""
@@ -259,42 +228,12 @@ def margin_of_position(t):
         return np.where(t >= 0.0, t, t / (1.0 + t))
 
 
-def _update_legend(overlay, setup, package, rotation):
-    doc = overlay.Document
-    uv, _ = fcmesh.arrays_from_feature(setup.SubstrateMesh)
-    lay = legend_layout((uv[:, 0].min(), uv[:, 0].max(), uv[:, 1].min(), uv[:, 1].max()))
-    V, F, t = legend_strip(lay["origin"][0], lay["origin"][1], lay["length"], lay["height"])
-    strip = overlay.Legend
-    if strip is None:
-        strip = doc.addObject("Mesh::Feature", "SafeZoneLegend")
-        overlay.Legend = strip
-    strip.Label = "%s_SafeZoneLegend" % setup.Label
-    strip.Mesh = fcmesh.mesh_from_arrays(V, F)
-    placement = setup.SubstrateMesh.Placement
-    strip.Placement = placement
-    fcmesh.set_face_colors(strip, margin_colors(margin_of_position(t)))
-    labels = list(overlay.LegendLabels)
-    while len(labels) < 5:
-        labels.append(doc.addObject("App::Annotation", "SafeZoneLegendLabel"))
-    overlay.LegendLabels = labels
-    texts = {"title": ["Safe zones: %s at %g deg (package centre here)" % (package, rotation),
-                       "red fails, yellow at the limit, green passes with margin"],
-             "worst": ["fails"], "minus1": ["-1"], "zero": ["0 limit"], "high": ["+1 passes"]}
-    for a, key in zip(labels, ("title", "worst", "minus1", "zero", "high")):
-        a.LabelText = texts[key]
-        a.Label = "%s_SafeZoneLegend_%s" % (setup.Label, key)
-        a.Position = placement.multVec(FreeCAD.Vector(lay[key][0], lay[key][1], 0.0))
-        vobj = getattr(a, "ViewObject", None)
-        if vobj is not None and "TextColor" in vobj.PropertiesList:
-            vobj.TextColor = LEGEND_TEXT_RGB
-    return [strip] + labels
-
-
 # ------------------------------------------------------------------------------ public
 
 def show_safe_zones(setup, package, rotation=0.0, limits=None):
     """Show where ``package`` at ``rotation`` (deg) may sit on setup: the overlay pair
-    (substrate, formed part) coloured by the safe-zone margin and its legend. A second call
+    (substrate, formed part) coloured by the safe-zone margin (the colour bar shows the scale while
+    they are shown). A second call
     reuses the pair. Returns (substrate overlay, formed overlay). Raises ValueError (setup
     without results, unknown package with close matches); the document is then unchanged."""
     from ImoldWorkbench.app.doc_edit import all_or_nothing
@@ -321,8 +260,7 @@ def show_safe_zones(setup, package, rotation=0.0, limits=None):
             obj.Package, obj.Rotation, obj.Limits = package, rotation, limits_json
             fill(obj)
             out.append(obj)
-        extra = _update_legend(out[0], setup, package, rotation)
-        for o in out + extra:
+        for o in out:
             o.Visibility = True
             # nothing left to compute: a recompute would only copy the same data again
             o.purgeTouched()
@@ -330,22 +268,24 @@ def show_safe_zones(setup, package, rotation=0.0, limits=None):
 
 
 def hide_safe_zones(setup):
-    """Hide setup's overlay pair and legend (kept, so showing them again is cheap). Returns the
+    """Hide setup's overlay pair (kept, so showing them again is cheap). Returns the
     number of overlays hidden."""
     have = overlays_of(setup)
+    from ImoldWorkbench.app.legend import legacy_legend_objects
     for o in have.values():
-        for x in [o, o.Legend] + list(o.LegendLabels):
-            if x is not None:
-                x.Visibility = False
+        for x in [o] + legacy_legend_objects(o):
+            x.Visibility = False
     return len(have)
 
 
 def remove_safe_zones(setup):
-    """Delete setup's overlay pair and legend from the document. Returns how many overlays."""
+    """Delete setup's overlay pair (and old legend objects) from the document; returns how many
+    overlays went."""
     have = overlays_of(setup)
     doc = setup.Document
+    from ImoldWorkbench.app.legend import legacy_legend_objects
     for o in have.values():
-        names = [x.Name for x in [o.Legend] + list(o.LegendLabels) if x is not None]
+        names = [x.Name for x in legacy_legend_objects(o)]
         doc.removeObject(o.Name)
         for n in names:
             if doc.getObject(n) is not None:

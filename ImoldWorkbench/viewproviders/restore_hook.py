@@ -4,7 +4,8 @@ When FreeCAD has restored an iMold object (its proxy calls app.restore_hooks.res
 object gets its view provider if it has none (a file saved by freecadcmd or a script carries no
 GuiDocument.xml, so no view providers), its colours are bound again (mesh views do not re-read colour lists on restore), and in a file saved
 without the GUI, which FreeCAD opens with these objects hidden, the results are shown. The mold
-stays hidden: it coincides with FormedMesh (z-fighting).
+stays hidden: it coincides with FormedMesh (z-fighting). The legend objects of older files are
+deleted once the document is open (the colour bar is drawn in the view) and the bars shown.
 """
 
 import os
@@ -39,18 +40,42 @@ def _show(objs):
 def _prepare_setup(obj, show):
     from ImoldWorkbench.viewproviders.view_forming_setup import (ViewProviderFormingSetup,
                                                                  draw_lines_over)
-    results = [obj.FormedMesh, obj.SubstrateMesh, getattr(obj, "Legend", None)]
+    results = [obj.FormedMesh, obj.SubstrateMesh]
     if show:
-        _show(results + list(getattr(obj, "LegendLabels", [])))
+        _show(results)
     vobj = obj.ViewObject
     # (a view object without a Python proxy reports Proxy as None or as an int, by version)
     if vobj is not None and not isinstance(getattr(vobj, "Proxy", None), ViewProviderFormingSetup):
         ViewProviderFormingSetup(vobj)
+    vobj.Proxy._colors().assume_saved(obj)     # the saved colours match the saved view
     for child in results:
         if child is not None and fcmesh.COLOR_PROPERTY in child.PropertiesList:
             fcmesh.refresh_coloring(child)
     for child in (obj.FormedMesh, obj.SubstrateMesh):
         draw_lines_over(child)
+    _tidy_and_show_bars(obj)
+
+
+def _tidy_and_show_bars(obj):
+    """Once the document is open: delete the legend objects of files from before the screen
+    colour bar, and show the bars."""
+    from ImoldWorkbench.app.legend import hide_legacy_legend, legacy_legend_objects
+    from ImoldWorkbench.gui import result_bars
+    result_bars.install_observer()
+    if legacy_legend_objects(obj):
+        hide_legacy_legend(obj)
+        _again_after_restore(obj, _remove_legacy)
+    result_bars.schedule(obj.Document)
+
+
+def _remove_legacy(obj):
+    from ImoldWorkbench.app.legend import remove_legacy_legend
+    n = remove_legacy_legend(obj)
+    if n:
+        import FreeCAD
+        FreeCAD.Console.PrintMessage("iMold: %s: the %d legend objects of an older version were "
+                                     "removed (the colour bar is now drawn in the 3D view)\n"
+                                     % (obj.Label, n))
 
 
 def _prepare_trace(obj, show):
@@ -59,6 +84,8 @@ def _prepare_trace(obj, show):
     _again_after_restore(obj, apply_colors)
     if show:
         _show([obj, getattr(obj, "HotSpotMarkers", None)])
+    from ImoldWorkbench.gui import result_bars
+    result_bars.schedule(obj.Document)
 
 
 def _prepare_component(obj, show):
@@ -74,6 +101,9 @@ def _prepare_residual_map(obj, show):
     ensure_view(obj)
     fcmesh.refresh_coloring(obj)
     _again_after_restore(obj, fcmesh.refresh_coloring)
+    from ImoldWorkbench.gui import result_bars
+    result_bars.install_observer()
+    result_bars.schedule(obj.Document)
 
 
 def _prepare_net(obj, show):
@@ -89,7 +119,8 @@ def _prepare_safe_zone_overlay(obj, show):
     ensure_view(obj)
     _again_after_restore(obj, apply_view)
     if show:
-        _show([obj, getattr(obj, "Legend", None)] + list(getattr(obj, "LegendLabels", [])))
+        _show([obj])
+    _tidy_and_show_bars(obj)
 
 
 def _prepare_print_layer(obj, show):

@@ -87,22 +87,32 @@ def test_overlay_copies_the_meshes_and_colours_them_by_the_margin(doc):
     assert sub.Surface == "Substrate" and formed.Surface == "Formed"
 
 
-def test_legend_names_package_rotation_and_meaning(doc):
-    from ImoldWorkbench.objects.safe_zone_overlay import show_safe_zones
+def test_colour_bar_names_package_rotation_and_its_scale(doc):
+    from ImoldWorkbench.gui.result_bars import safe_zone_spec, specs_of
+    from ImoldWorkbench.objects.safe_zone_overlay import (margin_colors, show_safe_zones)
     setup = _setup(doc)
-    sub, _ = show_safe_zones(setup, PKG, 0.0)
-    strip = sub.Legend
-    assert strip is not None and strip.Mesh.CountFacets == 64
-    c = _colors(strip)
-    assert c[:32, 1].min() < 0.3 and c[31, 1] > 0.6       # red at -1, green at +1
-    title = " ".join(sub.LegendLabels[0].LabelText)
-    assert PKG in title and "0 deg" in title and "fails" in title and "passes" in title
-    # the legend lies in the substrate's plane, below the sheet
-    local = setup.SubstrateMesh.Placement.inverse()
-    V, _ = _points(setup.SubstrateMesh)
-    pts = [local.multVec(p.Vector) for p in strip.Mesh.Points]
-    assert max(p.y for p in pts) < V[:, 1].min()
-    assert all(abs(p.z) < 1e-6 for p in pts)
+    sub, formed = show_safe_zones(setup, PKG, 0.0)
+    # the two overlays and no legend objects (strips, labels) in the document
+    assert sorted(o.TypeId for o in doc.Objects if o.Name.startswith("SafeZone")) == \
+        ["Mesh::FeaturePython"] * 2
+    assert not any(o.TypeId == "App::Annotation" for o in doc.Objects)
+    assert sub.Legend is None and list(sub.LegendLabels) == []
+    spec = safe_zone_spec(sub)
+    assert PKG in spec["title"] and "0 deg" in spec["title"]
+    c = np.array(spec["colors"])
+    assert len(c) == 64
+    # band k sits at scale position t = -1 + (k + 0.5) / 32: the colour of that margin
+    from ImoldWorkbench.objects.safe_zone_overlay import margin_of_position
+    t = -1.0 + (np.arange(64) + 0.5) / 32.0
+    assert np.allclose(c, margin_colors(margin_of_position(t)))
+    assert c[:32, 1].max() <= 0.5 + 1e-9 and c[32:, 1].min() >= 0.65 - 1e-9  # fail / pass halves
+    # ticks where the scale puts margins -inf, -1, 0 and +1 (t = -1, -0.5, 0, 1 -> 0 .. 1)
+    marks = dict((text, pos) for pos, text in spec["ticks"])
+    assert marks == {"fails": 0.0, "-1": 0.25, "0 limit": 0.5, "+1": 1.0}
+    assert margin_of_position(np.array([-0.5]))[0] == pytest.approx(-1.0)
+    # the document's bars: one for the safe zones while the overlay is shown, none once hidden
+    keys = [s["key"] for s in specs_of(doc)]
+    assert keys.count("safezones:" + sub.Name) == 1
 
 
 def test_a_second_call_replaces_the_data_and_hide_shows(doc):
@@ -120,10 +130,11 @@ def test_a_second_call_replaces_the_data_and_hide_shows(doc):
     assert (c[zones.passes, 1] >= 0.65 - 1e-6).all() and (c[~zones.passes, 1] <= 0.5 + 1e-6).all()
     assert second[0].Package == "LED_PLCC-4_5050" and float(second[1].Rotation) == 90.0
     assert second[0].PassingFraction == pytest.approx(float(np.mean(zones.passes)))
-    assert "90 deg" in " ".join(second[0].LegendLabels[0].LabelText)
+    from ImoldWorkbench.gui.result_bars import safe_zone_spec, specs_of
+    assert "90 deg" in safe_zone_spec(second[0])["title"]
     assert hide_safe_zones(setup) == 2
     assert not any(o.Visibility for o in overlays_of(setup).values())
-    assert not second[0].Legend.Visibility
+    assert not any(s["key"].startswith("safezones:") for s in specs_of(doc))
     show_safe_zones(setup, PKG, 0.0)
     assert all(o.Visibility for o in overlays_of(setup).values())
 

@@ -1,0 +1,149 @@
+"""The result fields a forming setup's meshes can be coloured by, the colour maps, the colour
+range and the tick values of a colour bar (numpy; FreeCAD only to read the preferences).
+
+Fields (per triangle of the map, m values):
+* "Areal stretch": area on the part / area on the sheet (ratio);
+* "Max principal stretch": the larger principal stretch lambda1 (ratio);
+* "Thickness ratio": formed thickness / sheet thickness, 1 / (lambda1 lambda2);
+* "Thickness": the formed thickness in mm (SheetThickness x thickness ratio);
+* "Max strain": the larger principal engineering strain lambda1 - 1, in %.
+"""
+
+import math
+
+import numpy as np
+
+FIELDS = ["Areal stretch", "Max principal stretch", "Thickness ratio", "Thickness",
+          "Max strain"]
+DEFAULT_FIELD = FIELDS[0]
+UNITS = {"Areal stretch": "part / sheet", "Max principal stretch": "ratio",
+         "Thickness ratio": "formed / sheet", "Thickness": "mm", "Max strain": "%"}
+# (t, rgb) stops; "Rainbow" is fcmesh.colormap's (the result meshes' colours since 0.1). The
+# preferences' colour maps (app/color_maps.STOPS) are used when that module is there, so the
+# ColorMap preference and the view property name the same maps.
+_BUILTIN = {
+    "Rainbow": [(0.0, 0.0, 1.0), (0.0, 1.0, 1.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0),
+                (1.0, 0.0, 0.0)],
+    "Viridis": [(0.267, 0.005, 0.329), (0.229, 0.322, 0.546), (0.128, 0.567, 0.551),
+                (0.369, 0.789, 0.383), (0.993, 0.906, 0.144)],
+    "Grey": [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)],
+}
+try:
+    from ImoldWorkbench.app.color_maps import STOPS as _STOPS
+except ImportError:
+    _STOPS = _BUILTIN
+COLOR_MAPS = {name: tuple((k / (len(rgb) - 1.0), tuple(rgb[k])) for k in range(len(rgb)))
+              for name, rgb in _STOPS.items()}
+DEFAULT_MAP = "Rainbow"
+PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/iMold"
+
+
+def field_values(fmap, field, sheet_thickness=1.0):
+    """Per-triangle values (m,) of ``field`` (a FIELDS name) on a FormingMap; mm for
+    "Thickness" (sheet_thickness in mm), % for "Max strain". ValueError for an unknown field."""
+    if field not in FIELDS:
+        raise ValueError("unknown colour field %r (known: %s)" % (field, ", ".join(FIELDS)))
+    st = np.asarray(fmap.stretches(), dtype=float)
+    return values_from_stretches(st, field, sheet_thickness)
+
+
+def values_from_stretches(st, field, sheet_thickness=1.0):
+    """field_values from principal stretches st (m,2) (column 0 the larger)."""
+    areal = st[:, 0] * st[:, 1]
+    if field == "Areal stretch":
+        return areal
+    if field == "Max principal stretch":
+        return st[:, 0].copy()
+    if field == "Thickness ratio":
+        return 1.0 / areal
+    if field == "Thickness":
+        return float(sheet_thickness) / areal
+    if field == "Max strain":
+        return 100.0 * (st[:, 0] - 1.0)
+    raise ValueError("unknown colour field %r (known: %s)" % (field, ", ".join(FIELDS)))
+
+
+def auto_range(values, field):
+    """(lo, hi) of the colours by default: the data range; a stretch range starts at 1 at most
+    (the unstretched sheet is the low end, as the setup's own colouring), a thickness range
+    ends at the sheet's at least. hi > lo always."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    lo, hi = (float(v.min()), float(v.max())) if len(v) else (0.0, 1.0)
+    if field in ("Areal stretch", "Max principal stretch"):
+        lo = min(1.0, lo)
+    elif field == "Max strain":
+        lo = min(0.0, lo)
+    return lo, max(hi, lo + 1e-9)
+
+
+def map_colors(values, lo, hi, name=DEFAULT_MAP):
+    """RGB (k,3) in [0,1] of values (k,) on colour map ``name`` between lo and hi (clipped;
+    NaN -> the low end). "Rainbow" gives exactly fcmesh.colormap's colours."""
+    stops = COLOR_MAPS.get(name, COLOR_MAPS[DEFAULT_MAP])
+    x = np.asarray(values, dtype=float).reshape(-1)
+    span = float(hi) - float(lo)
+    t = np.zeros_like(x) if not span > 0 else np.clip((x - float(lo)) / span, 0.0, 1.0)
+    t = np.where(np.isfinite(t), t, 0.0)
+    ts = np.array([s[0] for s in stops])
+    rgb = np.array([s[1] for s in stops])
+    return np.column_stack([np.interp(t, ts, rgb[:, k]) for k in range(3)])
+
+
+def nice_ticks(lo, hi, target=5):
+    """Round tick values inside [lo, hi] about ``target`` of them (1, 2, 2.5, 5 x 10^k steps).
+    Returns (values list, step)."""
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        return [lo], 0.0
+    raw = (hi - lo) / max(int(target), 1)
+    mag = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * mag for m in (1.0, 2.0, 2.5, 5.0, 10.0) if m * mag >= raw * (1 - 1e-9))
+    first = math.ceil(lo / step - 1e-9) * step
+    out = []
+    k = 0
+    while first + k * step <= hi * (1 + 1e-12) + 1e-12 * step:
+        out.append(round(first + k * step, 12))
+        k += 1
+    return out, step
+
+
+def tick_label(value, step):
+    """Text of a tick: as many decimals as the step needs (0.25 -> 2, 0.1 -> 1, 5 -> 0)."""
+    if step <= 0:
+        return "%.3g" % value
+    decimals = max(0, -int(math.floor(math.log10(step) + 1e-9)))
+    if abs(step * 10 ** decimals - round(step * 10 ** decimals)) > 1e-6:
+        decimals += 1          # 2.5 x 10^k needs one more
+    return "%.*f" % (decimals, value)
+
+
+def preference_defaults():
+    """(colour map name, range or None) from the iMold preferences (app.preferences.color_map:
+    the map and its fixed range, None when it follows the data); without that module the
+    parameters ColorMap, ColorRangeAuto, ColorRangeMin, ColorRangeMax of PARAM_PATH. A bad
+    stored value gives the built-in defaults and one line in the report view."""
+    name, rng = DEFAULT_MAP, None
+    try:
+        from ImoldWorkbench.app import preferences       # Edit > Preferences > iMold
+        got = preferences.color_map()
+        name, rng = (got[0], got[1]) if isinstance(got, tuple) else (got, None)
+    except ImportError:
+        try:
+            import FreeCAD
+            p = FreeCAD.ParamGet(PARAM_PATH)
+            name = p.GetString("ColorMap", DEFAULT_MAP) or DEFAULT_MAP
+            lo, hi = p.GetFloat("ColorRangeMin", 0.0), p.GetFloat("ColorRangeMax", 0.0)
+            rng = None if p.GetBool("ColorRangeAuto", True) else (lo, hi)
+        except Exception:      # no FreeCAD (pure tests): the built-in defaults
+            pass
+    except ValueError as exc:  # a stored preference breaks its rule
+        try:
+            import FreeCAD
+            FreeCAD.Console.PrintWarning("iMold: %s; the default colours are used\n" % exc)
+        except Exception:
+            pass
+    name = str(name or DEFAULT_MAP)
+    match = [k for k in COLOR_MAPS if k.lower() == name.strip().lower()]
+    rng = tuple(float(x) for x in rng) if rng else None
+    return (match[0] if match else DEFAULT_MAP), (rng if rng and rng[1] > rng[0] else None)
