@@ -48,6 +48,13 @@ else:
     except Exception as _imold_exc:
         FreeCAD.Console.PrintError("iMold: restore hook not installed: %s\n" % _imold_exc)
 
+    # Edit > Preferences > iMold, present before the workbench is first activated.
+    try:
+        from ImoldWorkbench.gui import preferences_page as _imold_preferences_page
+        _imold_preferences_page.register()
+    except Exception as _imold_exc:
+        FreeCAD.Console.PrintError("iMold: preference page not registered: %s\n" % _imold_exc)
+
     class ImoldWorkbench(FreeCADGui.Workbench):
         """iMold: in-mold electronics (forming map between the formed part and the flat substrate)."""
 

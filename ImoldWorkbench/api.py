@@ -8,7 +8,9 @@
     fmap.to_3d([[10.0, 5.0]])
 
 ``material="PETG"`` picks a library material (see ``materials()``): Alpha follows it unless an
-explicit alpha is given, which switches Material to "Custom".
+explicit alpha is given, which switches Material to "Custom". Parameters not given come from the
+preferences (Edit > Preferences > iMold: DefaultMaterial, MeshSize, Margin, AdaptiveMesh; see
+ImoldWorkbench.app.preferences), then from the built-in defaults.
 Property names may be given as on the object (``Alpha``, ``MeshSize``) or in snake case
 (``alpha``, ``mesh_size``). Lengths are mm (numbers, Quantities or strings like "20 mm").
 make_forming_setup does not recompute: call ``doc.recompute()`` (the GUI command does).
@@ -22,10 +24,12 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad
 
 FreeCAD = ensure_freecad()
 
-from ImoldWorkbench.objects.forming_setup import make_forming_setup, setup_summary  # noqa: E402
+from ImoldWorkbench.objects import forming_setup as _forming_setup  # noqa: E402
+from ImoldWorkbench.objects.forming_setup import setup_summary  # noqa: E402
 from ImoldWorkbench.objects.stored_map import (get_forming_map, is_forming_setup,  # noqa: E402
                                                map_from_meshes)
-from ImoldWorkbench.objects.forming_setup_parameters import normalise_properties  # noqa: E402
+from ImoldWorkbench.objects.forming_setup_parameters import (normalise_name,  # noqa: E402
+                                                             normalise_properties)
 from ImoldWorkbench.objects.ink import make_ink  # noqa: E402
 from ImoldWorkbench.objects.substrate_sketch import make_substrate_sketch  # noqa: E402
 from ImoldWorkbench.objects.trace import (make_trace, make_trace_2d, make_trace_on_part,  # noqa: E402
@@ -48,6 +52,19 @@ from ImoldWorkbench.api_calibration import (CalibrationError, calibrate,  # noqa
                                             formed_surface, make_calibration_mold,
                                             make_print_pattern, materials, objective_svg,
                                             save_material, show_residuals)
+from ImoldWorkbench.app import preferences  # noqa: E402
+
+
+def make_forming_setup(doc, mold_obj, name="FormingSetup", **properties):
+    """A new FormingSetup on mold_obj (objects.forming_setup.make_forming_setup): every
+    parameter not given (any spelling: ``mesh_size`` or ``MeshSize``) takes the preference,
+    then the built-in default. Raises ValueError for a bad value or a bad preference (named),
+    TypeError for an unknown name; the document is untouched then."""
+    given = {normalise_name(k) for k in properties}
+    for key, v in preferences.setup_defaults().items():
+        if key not in given:
+            properties[key] = v
+    return _forming_setup.make_forming_setup(doc, mold_obj, name, **properties)
 
 __all__ = ["make_forming_setup", "get_forming_map", "map_from_meshes", "setup_summary",
            "is_forming_setup", "normalise_properties", "make_ink", "make_substrate_sketch",
@@ -58,4 +75,4 @@ __all__ = ["make_forming_setup", "get_forming_map", "map_from_meshes", "setup_su
            "check_placement", "safe_zone_map", "make_component", "remove_component",
            "suggest_placement", "make_net", "remove_net", "import_kicad_netlist", "route",
            "route_net", "route_nets", "routing_order", "make_trace_2d", "place_components",
-           "show_safe_zones", "hide_safe_zones", "make_print_layer", "export"]
+           "show_safe_zones", "hide_safe_zones", "make_print_layer", "export", "preferences"]

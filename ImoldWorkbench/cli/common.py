@@ -153,10 +153,50 @@ def check_direction(flag, values):
 class Number(float):
     """A float option's value that remembers the text given on the command line (.text)."""
     text = None
+    from_preference = False
+
+
+class PreferenceDefault(str):
+    """An option's default taken from the iMold preferences (app/preferences.map_default) when
+    the option is parsed without a value: argparse hands a string default to the option's type
+    (``number``), so the preferences are read only by the subcommand that runs."""
+
+    def __new__(cls, option):
+        s = str.__new__(cls, "<iMold preference for %s>" % option)
+        s.option = option
+        return s
+
+
+class PreferenceFlag:
+    """A store_true option's default from the preferences, read on use: ``--uniform-mesh``
+    is true when the AdaptiveMesh preference is off."""
+
+    def __init__(self, option):
+        self.option = option
+
+    def __bool__(self):
+        from ImoldWorkbench.app import preferences
+        return not preferences.map_default(self.option)
+
+    def __repr__(self):
+        return "<iMold preference for %s>" % self.option
 
 
 def number(text):
-    """argparse type for float options: a Number, so errors echo the text as given."""
+    """argparse type for float options: a Number, so errors echo the text as given. A
+    PreferenceDefault gives the preference's value (its text says so; the option's own
+    check refuses a bad one by name), NaN with the reason when it cannot be read."""
+    if isinstance(text, PreferenceDefault):
+        from ImoldWorkbench.app import preferences
+        key = preferences.MAP_OPTIONS[text.option]
+        try:
+            value = Number(preferences.map_default(text.option))
+            value.text = "%r (iMold preference %s)" % (float(value), key)
+        except ValueError as exc:
+            value = Number("nan")
+            value.text = "unset (the iMold preference %s: %s)" % (key, one_line(exc))
+        value.from_preference = True
+        return value
     value = Number(text)
     value.text = text.strip()
     return value
@@ -183,8 +223,10 @@ def check_sheet(flag, sheet):
 
 
 def check_frame_options(args):
-    """--margin/--sheet: only with --boundary clamped; each a finite number > 0 mm."""
-    if args.boundary != "clamped" and (args.margin is not None or args.sheet is not None):
+    """--margin/--sheet: only with --boundary clamped; each a finite number > 0 mm. A margin
+    that is only the preference's default (PreferenceDefault) does not count as given."""
+    given_margin = args.margin is not None and not getattr(args.margin, "from_preference", False)
+    if args.boundary != "clamped" and (given_margin or args.sheet is not None):
         raise InputError("--sheet/--margin apply to --boundary clamped only")
     if args.margin is not None:
         check_positive("--margin", args.margin)

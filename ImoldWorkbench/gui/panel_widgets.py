@@ -209,3 +209,76 @@ class FrameWidgets:
             self.width.setValue(w)
             self.height.setValue(h)
         self.margin.setValue(float(setup.Margin.Value))
+
+
+# ------------------------------------------------------------------------------ FreeCAD fields
+
+def quantity_spin(value, unit="mm", minimum=0.0, tip="", maximum=1e7, decimals=None):
+    """FreeCAD's Gui::QuantitySpinBox (units, "2 cm", the f(x) expression button) holding
+    ``value`` in ``unit`` ("" for a plain number), shown with ``decimals`` digits (None: the
+    user's unit preferences); read it with ``quantity_text_value``."""
+    w = FreeCADGui.UiLoader().createWidget("Gui::QuantitySpinBox")
+    if unit:
+        w.setProperty("unit", unit)
+    w.setProperty("minimum", float(minimum))
+    w.setProperty("maximum", float(maximum))
+    w.decimals = decimals
+    set_quantity(w, value, unit)
+    # From Python the widget's own setValue(double) slot sets 0 (0.20.2: the call lands on
+    # setValue(Base::Quantity)); scripts and tests calling w.setValue(v) get the real one.
+    w.setValue = lambda v: set_quantity(w, v, unit)
+    if tip:
+        w.setToolTip(tip)
+    return w
+
+
+def set_quantity(w, value, unit="mm"):
+    """Show value (in ``unit``) in a quantity_spin field, with its decimals."""
+    decimals = getattr(w, "decimals", None)
+    if decimals is None:
+        w.setProperty("rawValue", float(value))
+        return
+    q = FreeCAD.Units.Quantity("%r %s" % (float(value), unit)) if unit else \
+        FreeCAD.Units.Quantity(float(value), FreeCAD.Units.Unit())
+    fmt = q.Format
+    fmt["Precision"] = int(decimals)
+    q.Format = fmt
+    w.setProperty("value", q)
+
+
+def quantity_text_value(text, unit="mm"):
+    """A typed quantity ('2 cm', '20', '1/2 in') as float in ``unit``; a bare number is in
+    ``unit``. ValueError (plain words) for text that is not a quantity of that kind."""
+    text = (text or "").strip()
+    if not text:
+        raise ValueError("is empty")
+    try:
+        q = FreeCAD.Units.Quantity(text)
+    except Exception:
+        raise ValueError("'%s' is not a number or a quantity" % text) from None
+    if q.Unit == FreeCAD.Units.Unit():
+        return float(q.Value)
+    if not unit:
+        raise ValueError("'%s' is a plain number, without a unit" % text)
+    want = FreeCAD.Units.Quantity("1 %s" % unit).Unit
+    if q.Unit != want:
+        raise ValueError("'%s' is not a length" % text if unit == "mm"
+                         else "'%s' has the wrong unit" % text)
+    return float(q.getValueAs(unit))
+
+
+def error_label():
+    """A red, word-wrapped label shown under a field while its value is refused."""
+    lab = QtGui.QLabel()
+    lab.setWordWrap(True)
+    lab.setStyleSheet("color: #c00000;")
+    lab.hide()
+    return lab
+
+
+def expression_of(obj, name):
+    """The expression bound to property ``name`` of obj, or None."""
+    for path, expr in getattr(obj, "ExpressionEngine", ()) or ():
+        if path.lstrip(".") == name:
+            return expr
+    return None

@@ -1,6 +1,8 @@
 """FormingSetup parameters and results as data (type, name, group, tooltip, default), and their
 validation: one rule per parameter, shared by the object, the scripting API, the CLI and the
-task panel. Lengths are mm (numbers, Quantities or strings like "20 mm").
+task panel. Lengths are mm (numbers, Quantities or strings like "20 mm"). Alpha, Tolerance and
+SolvedAlpha are App::PropertyPrecision so that the property editor shows every digit (files
+saved with App::PropertyFloat are converted on opening, app/properties.py).
 """
 
 import re
@@ -31,14 +33,14 @@ PARAMETERS = [
     ("App::PropertyLength", "SheetWidth", "Sheet", "Sheet size across the first sheet axis (FrameMode SheetSize)", 0.0),
     ("App::PropertyLength", "SheetHeight", "Sheet", "Sheet size across the second sheet axis (FrameMode SheetSize)", 0.0),
     ("App::PropertyLength", "SheetThickness", "Material", "Initial sheet thickness", 0.75),
-    ("App::PropertyFloat", "Alpha", "Material",
+    ("App::PropertyPrecision", "Alpha", "Material",
      "Material parameter in [0,1]: 0 = as-rigid-as-possible, 1 = conformal; 0.2143 = PETG", PETG_ALPHA),
     ("App::PropertyLength", "MeshSize", "Solver", "Target triangle edge length (the finest, "
      "with AdaptiveMesh)", 2.0),
     ("App::PropertyBool", "AdaptiveMesh", "Solver",
      "Finer on curvature and near feature edges, up to 4x MeshSize on flat regions (MeshSize "
      "is then the finest size); off: uniform MeshSize", True),
-    ("App::PropertyFloat", "Tolerance", "Solver", "Relative energy change at which the solve stops", 1e-8),
+    ("App::PropertyPrecision", "Tolerance", "Solver", "Relative energy change at which the solve stops", 1e-8),
     ("App::PropertyInteger", "MaxIterations", "Solver", "Iteration cap of the local/global solve", 1000),
     ("App::PropertyLength", "SubstrateGap", "Sheet", "Gap between mold and the displayed substrate", 20.0),
 ]
@@ -64,7 +66,7 @@ RESULTS = [
     ("App::PropertyVector", "ThinnestPoint", "Centroid on S of the thinnest triangle (mm), over "
      "all triangles"),
     ("App::PropertyFloatList", "SheetFrame", "Clamp frame umin, umax, vmin, vmax in sheet coordinates (free: substrate bounding box)"),
-    ("App::PropertyFloat", "SolvedAlpha", "Alpha the stored meshes were solved with"),
+    ("App::PropertyPrecision", "SolvedAlpha", "Alpha the stored meshes were solved with"),
     ("App::PropertyString", "SolvedBoundary", "Boundary mode the stored meshes were solved with"),
     ("App::PropertyVector", "SolvedDrawDirection", "Draw direction the stored meshes were solved with"),
     ("App::PropertyFloat", "MinAngleP1", "1st percentile of the triangles' minimum angle (deg)"),
@@ -197,12 +199,22 @@ def check_parameters(values):
     """Validate a full set of parameter values {name: value} (PARAMETER_NAMES), each and
     together; returns {name: checked value}. ValueError naming the first bad one."""
     params = {name: check_parameter(name, values[name]) for name in PARAMETER_NAMES}
-    if params["FrameMode"] == "SheetSize" and params["Boundary"] == "clamped":
-        for name in ("SheetWidth", "SheetHeight"):
-            if not params[name] > 0:
-                raise ValueError("FormingSetup property %s must be > 0 when FrameMode is SheetSize"
-                                 % name)
+    check_frame(params)
     return params
+
+
+def check_frame(params):
+    """The clamp frame rules of a clamped sheet ({name: checked value}; absent names are
+    skipped): SheetSize needs SheetWidth and SheetHeight > 0, Margin needs Margin > 0 (a zero
+    skirt leaves the sheet nothing to be clamped by)."""
+    if params.get("Boundary", "clamped") != "clamped":
+        return
+    mode = params.get("FrameMode")
+    need = {"SheetSize": ("SheetWidth", "SheetHeight"), "Margin": ("Margin",)}.get(mode, ())
+    for name in need:
+        if name in params and not params[name] > 0:
+            raise ValueError("FormingSetup property %s = %s must be > 0 when FrameMode is %s"
+                             % (name, given_text(params[name]), mode))
 
 
 def _snake(name):
@@ -213,6 +225,14 @@ _ALIASES = {}
 for _n in PARAMETER_NAMES:
     _ALIASES[_n] = _n
     _ALIASES[_snake(_n)] = _n
+
+
+def normalise_name(key):
+    """The property name for a keyword (``mesh_size`` -> ``MeshSize``, ``material`` ->
+    ``Material``); an unknown keyword comes back as given."""
+    if key in ("material", "Material"):
+        return "Material"
+    return _ALIASES.get(key, key)
 
 
 def normalise_properties(properties):
@@ -236,4 +256,6 @@ def normalise_properties(properties):
             if not out.get(name, 0.0) > 0:
                 raise ValueError("FormingSetup property %s must be > 0 when FrameMode is SheetSize"
                                  % name)
+    if out.get("FrameMode", "Margin") == "Margin" and "Margin" in out:
+        check_frame(dict(out, FrameMode="Margin"))
     return out

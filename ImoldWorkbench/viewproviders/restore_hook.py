@@ -129,6 +129,13 @@ def _prepare_print_layer(obj, show):
     _again_after_restore(obj, apply_styles)
 
 
+def _prepare_calibration_mold(obj, show):
+    from ImoldWorkbench.viewproviders.view_calibration_mold import ensure_view
+    ensure_view(obj)
+    if show:
+        _show([obj])
+
+
 _PENDING = []   # deferred calls, kept referenced until they ran (Qt drops unreferenced ones)
 
 
@@ -156,7 +163,8 @@ _PREPARE = {object_types.FORMING_SETUP: _prepare_setup, object_types.TRACE: _pre
             object_types.RESIDUAL_MAP: _prepare_residual_map, object_types.NET: _prepare_net,
             object_types.SAFE_ZONE_OVERLAY: _prepare_safe_zone_overlay,
             object_types.COMPONENT: _prepare_component,
-            object_types.PRINT_LAYER: _prepare_print_layer}
+            object_types.PRINT_LAYER: _prepare_print_layer,
+            object_types.CALIBRATION_MOLD: _prepare_calibration_mold}
 
 
 def prepare_object(obj):

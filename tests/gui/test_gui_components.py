@@ -80,7 +80,7 @@ def test_safe_zone_overlay_toggled_from_the_panel(gui):
         # what the view draws: one colour per vertex, bound per vertex, several colours
         assert s["coloring"] and s["binding"]["materials"] == s["points"]
         assert "PER_VERTEX_INDEXED" in s["binding"]["bindings"] and s["binding"]["distinct"] > 5
-    assert on["Substrate"]["legend_visible"] is True
+    assert on["Substrate"]["bar_shown"] is True        # its scale in the view's colour bar
     r90 = gui["zones_rot90"]
     assert all(s["rotation"] == 90.0 and s["name"] == on[k]["name"] for k, s in r90.items())
     assert r90["Substrate"]["passing"] == pytest.approx(gui["zones_truth_90"]["passing"])

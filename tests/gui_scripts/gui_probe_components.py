@@ -67,9 +67,17 @@ def overlay_state(setup):
                         "passing": o.PassingFraction,
                         "binding": fcgui_inside.colour_binding(o),
                         "coloring": bool(o.ViewObject.Coloring),
-                        "legend_visible": bool(o.Legend.ViewObject.Visibility)
-                        if o.Legend is not None else None}
+                        "bar_shown": _bar_shown(o)}
     return out
+
+
+def _bar_shown(overlay):
+    """True when the 3D view's colour bar shows this overlay's safe-zone scale."""
+    from ImoldWorkbench.gui.color_bar import ColorBarNode
+    from ImoldWorkbench.gui.result_bars import refresh
+    refresh(overlay.Document)
+    node = ColorBarNode.of_view(FreeCADGui.ActiveDocument.ActiveView, create=False)
+    return node is not None and "safezones:" + overlay.Name in [s["key"] for s in node.specs]
 
 
 def show_only(doc, names):
@@ -228,16 +236,12 @@ def body(r):
     zones = imold.safe_zone_map(setup, "R_0603_1608Metric", 0.0)
     r["zones_truth"] = {"passing": float(np.mean(zones.passes)), "points": len(zones.margin)}
     show_only(doc, {o["name"] for o in r["zones_on"].values()}
-              | {o.Name for o in [setup.FormedMesh, setup.SubstrateMesh]}
-              | {x.Name for s in r["zones_on"].values()
-                 for x in [doc.getObject(s["name"]).Legend]
-                 + list(doc.getObject(s["name"]).LegendLabels) if x is not None})
+              | {o.Name for o in [setup.FormedMesh, setup.SubstrateMesh]})
     r["overlay_png"] = shoot(gdoc, "gui_components_overlay")
     gdoc.ActiveView.viewTop()
     FreeCADGui.Selection.clearSelection()
     sub_overlay = doc.getObject(r["zones_on"]["Substrate"]["name"])
-    for x in (sub_overlay, sub_overlay.Legend):
-        FreeCADGui.Selection.addSelection(x)
+    FreeCADGui.Selection.addSelection(sub_overlay)
     FreeCADGui.SendMsgToActiveView("ViewSelection")
     FreeCADGui.Selection.clearSelection()
     pump(0.5)
