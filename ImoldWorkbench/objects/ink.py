@@ -65,19 +65,23 @@ def ink_from_object(obj):
 
 
 def make_ink(doc, path=None, name="Ink"):
-    """Create an Ink object from a JSON ink record (default: the shipped EXAMPLE ink).
+    """Create an Ink object from a JSON ink record (default: the InkFile preference, else the
+    shipped EXAMPLE ink, whose placeholder strain limit gives way to the TraceStrainLimit
+    preference; app/preferences).
 
     Validated before the document is touched (InkError on a bad record or g table).
     """
-    from ImoldWorkbench.Solver.ink import example_ink_path, load_ink
-    ink = load_ink(path or example_ink_path())
+    from ImoldWorkbench.app import preferences
+    from ImoldWorkbench.Solver.ink import load_ink
+    ink = load_ink(path or preferences.ink_path())
+    strain_limit = preferences.trace_strain_limit(ink)
     obj = doc.addObject("App::FeaturePython", name)
     InkRecord(obj)
     obj.InkName = ink.name
     obj.Label = name if not ink.example else "Ink (EXAMPLE)"
     obj.SheetResistance = float(ink.sheet_resistance)
     obj.PrintThickness = float(ink.print_thickness)
-    obj.StrainLimit = float(ink.strain_limit)
+    obj.StrainLimit = strain_limit
     obj.MinWidth = float(ink.min_width or 0.0)
     obj.ResistanceBudget = float(ink.resistance_budget or 0.0)
     obj.GStrain = [float(x) for x in ink.g_strain]

@@ -88,6 +88,27 @@ def test_ink_preferences(prefs, tmp_path):
     assert prefs.trace_strain_limit(load_ink(prefs.ink_path())) == 0.5   # the record wins
 
 
+def test_new_ink_object_takes_the_ink_preferences(prefs, fc_doc, tmp_path):
+    from ImoldWorkbench.objects.ink import make_ink
+    prefs.set_value("TraceStrainLimit", 0.2)
+    assert make_ink(fc_doc, name="A").StrainLimit == pytest.approx(0.2)   # example's placeholder
+    assert make_ink(fc_doc, name="B").Example is True
+    rec = json.load(open(prefs.ink_path()))
+    g = rec["g_table"]
+    if isinstance(g, str):
+        rec["g_table"] = os.path.join(os.path.dirname(prefs.ink_path()), g)
+    rec.update(example=False, strain_limit=0.5, name="Real ink")
+    real = tmp_path / "real_ink.json"
+    real.write_text(json.dumps(rec))
+    prefs.set_value("InkFile", str(real))
+    c = make_ink(fc_doc, name="C")
+    assert (c.InkName, c.Example) == ("Real ink", False)
+    assert c.StrainLimit == pytest.approx(0.5)                           # the record wins
+    from ImoldWorkbench.Solver.ink import example_ink_path
+    d = make_ink(fc_doc, path=example_ink_path(), name="D")                # explicit path wins
+    assert d.Example is True and d.StrainLimit == pytest.approx(0.2)
+
+
 def test_color_map(prefs):
     assert prefs.color_map() == ("Rainbow", None)
     prefs.set_value("ColorMap", "Viridis")
