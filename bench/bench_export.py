@@ -8,7 +8,9 @@ and dispense CSV through one atomic StagedOutputs, then the STEP of the formed c
 traces (smoothed as the Trace objects do, four-point, 3 levels; ones the strip cannot print are
 left out and counted) and components (pads, 1.6 x 3.2 x 1.1 mm body boxes) on a forming map of
 the sheet over two smooth bumps (grid mesh, clamped solve; the solve is timed apart, not part of
-the export). Target for the whole export with STEP: < 30 s; the demo's: < 5 s.
+the export). Target for the whole export with STEP: < 30 s; the demo's: < 5 s. Each stage is
+reported as wall and CPU time (the CPU time of this process: a fairer number on a machine
+shared with other jobs), with the STEP's faces by item and surface type.
 
 Run: .venv/bin/python bench/bench_export.py [--traces 500] [--components 100] [--out DIR]
      [--no-step] [--mesh 4.0]
@@ -124,11 +126,12 @@ def main(argv=None):
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     design, comps = synthetic_design(a.traces, a.components)
-    times = {}
-    t0 = time.perf_counter()
+    times, cpu = {}, {}
+    t0, c0 = time.perf_counter(), time.process_time()
     layers = build_print_layers(**design)
     times["print layers"] = time.perf_counter() - t0
-    t_all = time.perf_counter()
+    cpu["print layers"] = time.process_time() - c0
+    t_all, c_all = time.perf_counter(), time.process_time()
     with atomic_write.StagedOutputs() as out:
         steps = [("dxf", lambda: export_dxf.stage_dxf(out, layers, os.path.join(a.out, "b.dxf"))),
                  ("gerber (6 files)", lambda: export_gerber.stage_gerbers(out, layers, a.out,
@@ -153,13 +156,16 @@ def main(argv=None):
                       ("step: write", lambda: export_step.stage_step(
                           out, os.path.join(a.out, "b-formed.step"), shapes))]
         for name, step in steps:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             step()
             times[name] = time.perf_counter() - t0
-        t0 = time.perf_counter()
+            cpu[name] = time.process_time() - c0
+        t0, c0 = time.perf_counter(), time.process_time()
         out.commit()
         times["commit (rename all)"] = time.perf_counter() - t0
+        cpu["commit (rename all)"] = time.process_time() - c0
     times["all exporters"] = time.perf_counter() - t_all
+    cpu["all exporters"] = time.process_time() - c_all
     import shapely
     import ezdxf
     print("bench_export: %d traces, %d components (%d pads); python %s, shapely %s, ezdxf %s"
@@ -169,15 +175,27 @@ def main(argv=None):
     print("  layers: " + ", ".join("%s %d polygons" % (k, v["polygons"]) for k, v in s.items()))
     print("  crossings %d, warnings %d" % (len(layers.crossings), len(layers.warnings)))
     if not a.no_step:
+        kinds = {}
+        for n, s in shapes:
+            what = n.split(" ")[0]                         # trace / pad / body
+            for f in s.Faces:
+                key = (what, f.Surface.__class__.__name__)
+                kinds[key] = kinds.get(key, 0) + 1
         print("  step: map %d triangles (solve %.1f s, not counted), %d traces (%d left out), "
-              "%d components, %d faces" % (len(fmap.faces), solve_s, len(tr), dropped, len(cs),
-                                           sum(len(s.Faces) for _n, s in shapes)))
+              "%d components, %d faces (%s), %.1f MB"
+              % (len(fmap.faces), solve_s, len(tr), dropped, len(cs),
+                 sum(kinds.values()), ", ".join("%s %s %d" % (k[0], k[1], v)
+                                                for k, v in sorted(kinds.items())),
+                 os.path.getsize(os.path.join(a.out, "b-formed.step")) / 1e6))
+    print("  %-26s %9s %9s" % ("stage", "wall", "cpu"))
     for name, t in times.items():
-        print("  %-26s %7.3f s" % (name, t))
+        print("  %-26s %7.3f s %7.3f s" % (name, t, cpu[name]))
     total = times["print layers"] + times["all exporters"]
+    total_cpu = cpu["print layers"] + cpu["all exporters"]
     sizes = sum(os.path.getsize(os.path.join(a.out, f)) for f in os.listdir(a.out))
-    print("  total %.3f s (target < 30 s with STEP); %.1f MB written to %s"
-          % (total, sizes / 1e6, a.out))
+    print("  total %.3f s wall, %.3f s cpu (target < 30 s with STEP); load average %s; %.1f MB "
+          "written to %s" % (total, total_cpu, " ".join("%.2f" % x for x in os.getloadavg()),
+                             sizes / 1e6, a.out))
     return 0
 
 

@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import REPO, VENV_PYTHON, run_freecadcmd
+from conftest import REPO, SYSTEM_PYTHON, VENV_PYTHON, run_freecadcmd
 
 STEP_TOL = 0.005      # mm: app.export_step's stated tolerance of the faces to the formed mesh
 
@@ -128,6 +128,11 @@ def walk(label, trail, placed=None):
         # B-spline faces (ribbons, pads) sampled on a fine (u, v) grid: a tessellation cuts
         # across their C0 knot lines (creases of the formed mesh), the surface does not
         rec["grids"] = [grid(f) for f in s.Faces() if f.geomType() == "BSPLINE"]
+        rec["planar"] = []                      # each planar face's own tessellation
+        for f in s.Faces():
+            if f.geomType() == "PLANE":
+                fv, ft = f.tessellate(1e-3, 0.1)
+                rec["planar"].append(([v.toTuple() for v in fv], [tuple(t) for t in ft]))
         rec["vertices"] = [v.toTuple() for v in verts]
         rec["triangles"] = [tuple(t) for t in tris]
         rec["volume"] = s.Volume() if rec["solids"] else 0.0
@@ -213,6 +218,9 @@ def _read_back(step, out_dir):
     out = os.path.join(out_dir, "readback.json")
     r = subprocess.run([VENV_PYTHON, "-c", READER, step, out], capture_output=True, text=True,
                        timeout=300)
+    if r.returncode and "No module named 'cadquery'" in r.stderr:
+        # (the FreeCAD 1.0 tier has no cadquery: its plugin reports this as skipped)
+        raise ModuleNotFoundError("No module named 'cadquery'", name="cadquery")
     assert r.returncode == 0, r.stderr[-3000:]
     with open(out) as fh:
         return json.load(fh)
@@ -360,18 +368,25 @@ def test_step_round_trip_with_cadquery(design, out_dir):
 
 
 def _ribbon_mesh(rec):
-    """The exported ribbon as a triangle mesh: its (u, v) sample grid when it is one B-spline
-    face, else its tessellation (planar pieces)."""
+    """The exported ribbon as one triangle mesh: each B-spline face's (u, v) sample grid (a
+    tessellation would cut across their C0 knot lines, the creases of the formed mesh) and
+    each planar face's tessellation (exact)."""
     import trimesh
-    if len(rec["grids"]) == 1 and rec["faces"] == 1:
-        g = np.asarray(rec["grids"][0])
+    verts, tris, base = [], [], 0
+    for g in rec["grids"]:
+        g = np.asarray(g)
         nu, nv = g.shape[:2]
         i = (np.arange(nu - 1)[:, None] * nv + np.arange(nv - 1)[None, :]).ravel()
-        f = np.vstack([np.column_stack([i, i + nv, i + nv + 1]),
-                       np.column_stack([i, i + nv + 1, i + 1])])
-        return trimesh.Trimesh(g.reshape(-1, 3), f, process=False)
-    return trimesh.Trimesh(np.asarray(rec["vertices"]), np.asarray(rec["triangles"]),
-                           process=False)
+        tris.append(base + np.vstack([np.column_stack([i, i + nv, i + nv + 1]),
+                                      np.column_stack([i, i + nv + 1, i + 1])]))
+        verts.append(g.reshape(-1, 3))
+        base += nu * nv
+    for fv, ft in rec["planar"]:
+        verts.append(np.asarray(fv, dtype=float).reshape(-1, 3))
+        tris.append(base + np.asarray(ft, dtype=np.int64).reshape(-1, 3))
+        base += len(fv)
+    assert len(rec["grids"]) + len(rec["planar"]) == rec["faces"]
+    return trimesh.Trimesh(np.vstack(verts), np.vstack(tris), process=False)
 
 
 def _formed_area(fmap, pts2, width):
@@ -450,9 +465,16 @@ def test_bad_inputs_are_named(design, out_dir):
     assert not [n for n in os.listdir(out_dir) if n.startswith(".imold-")]
 
 
+def _system_numpy():
+    """numpy's version in FreeCAD's own interpreter, asked separately (1.24 on Debian 12's
+    FreeCAD 0.20.2, 2.x on FreeCAD 1.0)."""
+    return subprocess.run([SYSTEM_PYTHON, "-c", "import numpy; print(numpy.__version__)"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
 @pytest.mark.parametrize("extra", [0, 100])
 def test_export_under_freecadcmd_and_its_time(out_dir, extra):
-    """The export in FreeCAD's own interpreter (freecadcmd, Debian numpy 1.24); with 100 extra
+    """The export in FreeCAD's own interpreter (freecadcmd, its own numpy); with 100 extra
     traces for the timing reported in the test output."""
     script = os.path.join(out_dir, "imold_step_probe_%d.py" % extra)
     with open(script, "w") as fh:
@@ -464,7 +486,7 @@ def test_export_under_freecadcmd_and_its_time(out_dir, extra):
     with open(env["IMOLD_PROBE_JSON"]) as fh:
         res = json.load(fh)
     assert r.returncode == 0 and res["ok"], (res.get("error"), r.stderr[-2000:])
-    assert res["traces"] == 3 + extra and res["numpy"].startswith("1.")
+    assert res["traces"] == 3 + extra and res["numpy"] == _system_numpy()
     sys.stdout.write("\nfreecadcmd STEP export, %d traces: shapes %.2f s, write %.2f s, %d faces "
                      "(process %.1f s)\n" % (res["traces"], res["build_s"], res["write_s"],
                                              res["faces"], time.perf_counter() - t0))
