@@ -5,6 +5,10 @@
 #   tools/fc1_root.sh build            build or refresh the root (idempotent; seconds when cached)
 #   tools/fc1_root.sh run CMD [ARG..]  build if needed, then run CMD in the root (cwd = the repo)
 #   tools/fc1_root.sh path             print the root's folder
+#   tools/fc1_root.sh scratch CMD ...  run CMD as root in a throwaway overlay of the root, with a
+#                                      copy of the repo's working tree at /root/iMold (not the repo
+#                                      itself, no .venv): for trying tools/install.sh on a "fresh"
+#                                      Debian 13 machine; nothing it does reaches the cache
 #   tools/fc1_root.sh clean            delete the cached root
 #
 # The mirror is read from this machine's apt sources (/etc/apt/sources.list.d/*.sources URIs:,
@@ -27,7 +31,12 @@ ROOT="$CACHE/$SUITE"
 REPO_IN_ROOT=/imold          # where the repo appears inside the root
 
 # Packages: required ones must exist in the suite; optional ones are installed when they do.
-REQUIRED="freecad-python3 python3-numpy python3-scipy python3-pytest python3-venv xvfb xauth"
+# libfreetype-dev / libfontconfig-dev: Coin3D (FreeCAD's 3D view) dlopens FreeType and fontconfig
+# by their unversioned names (libfreetype.so), which only the -dev packages provide; without them
+# 3D text (the colour legend's labels) falls back to Coin's built-in bitmap font, whose wide
+# screen-space bounding box makes View fit zoom far out (tests/gui/test_gui_workbench.py).
+REQUIRED="freecad-python3 python3-numpy python3-scipy python3-pytest python3-venv xvfb xauth \
+libfreetype-dev libfontconfig-dev"
 OPTIONAL="python3-gmsh python3-trimesh python3-networkx python3-shapely python3-ezdxf \
 python3-reportlab poppler-utils python3-matplotlib python3-yaml python3-rtree python3-lxml \
 locales-all imagemagick"
@@ -76,7 +85,8 @@ trap 'umount_all; exit 143' TERM
 
 mount_in() {  # mount_in ROOTDIR: /proc /sys /dev /dev/pts (+ the repo with $2=repo)
   local r="$1"
-  mountpoint -q "$r/proc" || { mount -t proc proc "$r/proc" && MOUNTED+=("$r/proc"); }
+  mountpoint -q "$r/proc" || { mount -t proc proc "$r/proc" && MOUNTED+=("$r/proc"); } \
+    || die "cannot mount /proc in $r: this machine does not allow mounts (a container without CAP_SYS_ADMIN?), so it cannot run a chroot"
   mountpoint -q "$r/sys" || { mount --rbind /sys "$r/sys" && mount --make-rslave "$r/sys" && MOUNTED+=("$r/sys"); }
   mountpoint -q "$r/dev" || { mount --rbind /dev "$r/dev" && mount --make-rslave "$r/dev" && MOUNTED+=("$r/dev"); }
   if [ "${2:-}" = repo ]; then
@@ -100,9 +110,14 @@ build() {
   if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$STAMP_TEXT" ]; then
     return 0
   fi
+  [ -f /etc/debian_version ] && command -v apt-get >/dev/null \
+    || die "this machine is not Debian (no apt-get): the root is made with Debian's debootstrap"
   command -v debootstrap >/dev/null || {
-    say "installing debootstrap"
-    DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends debootstrap >&2 \
+    say "installing debootstrap (apt-get)"
+    # a fresh machine may have no package lists yet: update once if the first try fails
+    local apt=(env DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=600)
+    "${apt[@]}" install -y --no-install-recommends debootstrap >&2 \
+      || { "${apt[@]}" update >&2 && "${apt[@]}" install -y --no-install-recommends debootstrap >&2; } \
       || die "apt-get install debootstrap failed"
   }
   local url t0 t1 t2 tmp
@@ -175,9 +190,42 @@ run_in() {
   return $rc
 }
 
+scratch() {
+  build
+  local t rc=0
+  t=$(mktemp -d "${TMPDIR:-/tmp}/imold-fc1-scratch.XXXXXX")
+  mkdir -p "$t/upper" "$t/work" "$t/merged"
+  mount -t overlay overlay -o "lowerdir=$ROOT,upperdir=$t/upper,workdir=$t/work" "$t/merged" \
+    || die "cannot mount an overlay of the root (no overlayfs?)"
+  MOUNTED+=("$t/merged")
+  # What a new user has: no addon link, no tier venv; the working tree as files of its own
+  rm -rf "$t/merged$FC_USER_IN_ROOT" "$t/merged$VENV_IN_ROOT"
+  mkdir -p "$t/merged/root/iMold"
+  (cd "$REPO" && git ls-files -co --exclude-standard -z \
+     | tar --null --ignore-failed-read -T - -cf - 2>/dev/null) | tar -xf - -C "$t/merged/root/iMold" \
+    || die "copying the working tree into the scratch root failed"
+  mount_in "$t/merged"
+  cp -L /etc/resolv.conf "$t/merged/etc/resolv.conf" 2>/dev/null || true
+  # The host's CA bundle too, so pip in the root trusts what the host trusts (e.g. an HTTPS proxy)
+  cp -L /etc/ssl/certs/ca-certificates.crt "$t/merged/etc/ssl/certs/ca-certificates.crt" 2>/dev/null || true
+  say "scratch root $t/merged (overlay; the cached root is not changed)"
+  chroot "$t/merged" /usr/bin/env -i \
+    HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
+    LANG=C.UTF-8 LC_ALL=C.UTF-8 TERM="${TERM:-dumb}" ${IMOLD_FC1_ENV:-} \
+    /bin/bash -c 'cd /root/iMold && exec "$@"' scratch "$@" || rc=$?
+  umount_all
+  if [ -n "${IMOLD_FC1_KEEP_SCRATCH:-}" ]; then
+    say "kept the scratch changes in $t/upper"
+  else
+    rm -rf --one-file-system "$t"
+  fi
+  return $rc
+}
+
 case "${1:-build}" in
   build) build ;;
   run) shift; [ $# -gt 0 ] || die "usage: $0 run CMD [ARG...]"; run_in "$@" ;;
+  scratch) shift; [ $# -gt 0 ] || die "usage: $0 scratch CMD [ARG...]"; scratch "$@" ;;
   path) echo "$ROOT" ;;
   cache) echo "$CACHE" ;;
   clean) umount_all; rm -rf --one-file-system "$ROOT" "$CACHE/.$SUITE.partial" ;;
@@ -189,5 +237,5 @@ import FreeCAD, numpy, scipy, Part
 print("FreeCAD", ".".join(FreeCAD.Version()[:3]), "Python", sys.version.split()[0],
       "numpy", numpy.__version__, "scipy", scipy.__version__, "OCCT", Part.OCC_VERSION)'
     ;;
-  *) die "usage: $0 build|run CMD...|path|clean" ;;
+  *) die "usage: $0 build|run CMD...|scratch CMD...|path|cache|clean" ;;
 esac

@@ -4,7 +4,7 @@
 # tests (the same FCStd on FreeCAD 0.20.2 here and 1.0 in the root, saved by each, opened by the
 # other).
 #
-#   tools/fc1_tests.sh                 the default subset (below; about 10 min with a cached root)
+#   tools/fc1_tests.sh                 the default subset (below; about 9 min with a cached root)
 #   tools/fc1_tests.sh tests/gui ...   these pytest arguments instead of the subset (in the root)
 #
 # On Debian 12 the tests run in the Debian 13 root of tools/fc1_root.sh (built and cached on the
@@ -17,9 +17,10 @@ REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$REPO"
 export DEBIAN_FRONTEND=noninteractive
 
-# Document and CLI tests of traces, setups, checks, exports and migrations, the workbench in the
-# GUI, and the tier's own tests. The solver tests are left out (no FreeCAD in them: the same
-# code on numpy 2.x is covered by the venv tier).
+# Document and CLI tests of traces, setups, checks, exports and migrations, every GUI test (each
+# command, task panel and view provider under FreeCAD 1.0's Qt/Coin, with screenshots), and the
+# tier's own tests. The solver tests are left out (no FreeCAD in them: the same code on numpy 2.x
+# is covered by the venv tier).
 DEFAULT_TESTS=(
   tests/fc1
   tests/structure
@@ -33,8 +34,7 @@ DEFAULT_TESTS=(
   tests/document/test_print_layer.py
   tests/document/test_exporters.py
   tests/document/test_component_objects.py
-  tests/gui/test_gui_workbench.py
-  tests/gui/test_gui_traces.py
+  tests/gui/test_gui_*.py
 )
 if [ $# -gt 0 ]; then TESTS=("$@"); else TESTS=("${DEFAULT_TESTS[@]}"); fi
 TIMEOUT="${IMOLD_FC1_TIMEOUT:-40m}"
@@ -43,10 +43,13 @@ now() { date +%s.%N; }
 secs() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.1f", b - a }'; }
 t0=$(now)
 codename=$(. /etc/os-release 2>/dev/null && echo "${VERSION_CODENAME:-}")
+# The machine's own FreeCAD major version (0 for 0.20.2; empty if FreeCAD is not installed)
+fc_major=$(/usr/bin/python3 -c "import sys; sys.path.append('/usr/lib/freecad-python3/lib')
+import FreeCAD; print(FreeCAD.Version()[0])" 2>/dev/null)
 PYTEST=(python3 -m pytest -p no:cacheprovider -p fc1_plugin -ra)
 
-if [ "$codename" = trixie ]; then
-  echo "fc1_tests: Debian 13 host: FreeCAD 1.0 tier runs natively" >&2
+if [ "$codename" = trixie ] || { [ -n "$fc_major" ] && [ "$fc_major" -ge 1 ] 2>/dev/null; }; then
+  echo "fc1_tests: this machine ($codename) has FreeCAD $fc_major.x: the tier runs natively" >&2
   tb=$(now)
   PYTHONPATH="$REPO/tests/fc1${PYTHONPATH:+:$PYTHONPATH}" IMOLD_TIER=fc1 \
     timeout "$TIMEOUT" /usr/bin/"${PYTEST[@]}" "${TESTS[@]}" </dev/null
@@ -78,7 +81,9 @@ echo "fc1_tests: tests in the root $(secs "$t1" "$t2") s, exit $rc_root" >&2
 # Across versions, from the host (FreeCAD 0.20.2 here, 1.0 in the root)
 HOST_PY=.venv/bin/python
 [ -x "$HOST_PY" ] || HOST_PY=/usr/bin/python3
-timeout "$TIMEOUT" "$HOST_PY" -m pytest -p no:cacheprovider -ra tests/fc1/test_fc1_cross_version.py </dev/null
+# required: a root that cannot be found fails these tests instead of skipping them
+IMOLD_FC1_CROSS=required timeout "$TIMEOUT" "$HOST_PY" -m pytest -p no:cacheprovider -ra \
+  tests/fc1/test_fc1_cross_version.py </dev/null
 rc_cross=$?
 t3=$(now)
 echo "fc1_tests: cross-version tests $(secs "$t2" "$t3") s, exit $rc_cross" >&2

@@ -43,9 +43,19 @@ def _root_dir():
 
 
 ROOT = None if os.environ.get("IMOLD_TIER") == "fc1" or os.geteuid() != 0 else _root_dir()
-pytestmark = pytest.mark.skipif(
-    ROOT is None, reason="needs the FreeCAD 1.0 root (as root: tools/fc1_root.sh build; "
-                         "tools/fc1_tests.sh runs this) and runs on the host, not inside it")
+NO_ROOT = ("needs the FreeCAD 1.0 root (as root: tools/fc1_root.sh build; tools/fc1_tests.sh "
+           "runs this) and runs on the host, not inside it")
+if ROOT is None and os.environ.get("IMOLD_FC1_CROSS") == "required":
+    # tools/fc1_tests.sh (CI's second tier) asks for these tests: not finding the root fails them
+    pytestmark = pytest.mark.usefixtures("_root_required")
+else:
+    pytestmark = pytest.mark.skipif(ROOT is None, reason=NO_ROOT)
+
+
+@pytest.fixture(scope="module")
+def _root_required():
+    if ROOT is None:
+        pytest.fail("IMOLD_FC1_CROSS=required but " + NO_ROOT)
 HOST_PY = VENV_PYTHON if os.path.exists(VENV_PYTHON) else SYSTEM_PYTHON
 
 
