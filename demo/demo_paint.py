@@ -3,6 +3,7 @@ gui_demo.py and panel_demo.py): colour bars, titles, labels that do not overlap,
 hot spots, the projection of a 3D point into a W x H image, ViewFit renders."""
 
 import FreeCADGui
+from pivy import coin  # noqa: F401  (FreeCAD 1.0 hands Coin nodes to Python only once pivy.coin is loaded)
 from PySide import QtCore, QtGui
 
 import fcgui_inside
