@@ -19,9 +19,10 @@ molds (margin 20 mm; lip_dome with allow_undercuts). Run with the venv or FreeCA
     .venv/bin/python bench/bench_adaptive.py [--h 1.0] [--demo-h 2.0] [--threads] [names ...]
     /usr/bin/python3 bench/bench_adaptive.py ...
 
-The controller mold is not run by default: Debian's gmsh 4.8 aborts the process (C++
-"terminate", not an exception) on its eight 0.09 mm^2 cone pieces at the D-pad's inner corners
-("The 1D mesh seems not to be forming a closed loop"), with either sizing, at any mesh size.
+The controller mold is not run by default: Debian's gmsh 4.8 aborts (C++ "terminate") on its
+eight 0.09 mm^2 cone pieces at the D-pad's inner corners ("The 1D mesh seems not to be forming a
+closed loop"), with either sizing, at any mesh size; gmsh runs in a child process
+(app/gmsh_process.py), so that is a TessellationError naming the face, not the end of the run.
 """
 
 import argparse

@@ -1,7 +1,9 @@
 """GUI commands: "New forming setup" on the selected solid, "Edit forming setup".
 
 Every document change goes through FreeCADGui.doCommand so that a recorded macro replays it,
-inside a transaction so that one Undo removes it.
+inside a transaction so that one Undo removes it. "New forming setup" is greyed out until one
+mold solid is selected. Importing this module installs the recompute feedback (stages in the
+status bar, a painting window, Esc cancels: gui.recompute_feedback).
 """
 
 import FreeCAD
@@ -9,8 +11,14 @@ import FreeCADGui
 
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.doc_commands import run_in_transaction
-from ImoldWorkbench.gui.messages import warn
+from ImoldWorkbench.gui import recompute_feedback
+from ImoldWorkbench.gui.messages import status, warn
 from ImoldWorkbench.gui.selection import is_forming_setup, object_error, pick_mold
+
+recompute_feedback.install()
+
+# IsActive runs on every selection change: look at no more than this many selected objects
+_ISACTIVE_MAX_SELECTED = 20
 
 
 class NewFormingSetup:
@@ -21,10 +29,20 @@ class NewFormingSetup:
                 "MenuText": "New forming setup",
                 "ToolTip": ("Create a forming setup on the selected mold solid: tessellate the "
                             "formed surface and compute the flat substrate (forming map), "
-                            "coloured by stretch")}
+                            "coloured by stretch. Select one mold solid first (Esc cancels "
+                            "the computation)")}
 
     def IsActive(self):
-        return FreeCAD.ActiveDocument is not None
+        doc = FreeCAD.ActiveDocument
+        if doc is None:
+            return False
+        sel = [o for o in FreeCADGui.Selection.getSelection() if o.Document == doc]
+        if not sel or len(sel) > _ISACTIVE_MAX_SELECTED:
+            return False
+        try:
+            return pick_mold(sel)[0] is not None
+        except Exception:   # an object half-deleted while the GUI asks
+            return False
 
     def Activated(self):
         doc = FreeCAD.ActiveDocument
@@ -68,6 +86,10 @@ class NewFormingSetup:
                         "e.g. mesh size, boundary, draw direction")
                 warn("The forming setup '%s' was created but its recompute failed: %s\n"
                        "Edit its properties (%s) and recompute." % (setup.Label, err, hint))
+            else:
+                # replaces an earlier error left in the status bar
+                status("iMold: forming setup '%s' created: %s" % (setup.Label,
+                                                                 setup.StatusMessage))
         view = FreeCADGui.ActiveDocument.ActiveView if FreeCADGui.ActiveDocument else None
         if view is not None and hasattr(view, "fitAll"):
             view.fitAll()

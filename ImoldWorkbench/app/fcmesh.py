@@ -45,13 +45,61 @@ def mesh_from_arrays(vertices, faces):
                          % int(np.argwhere(~np.isfinite(v))[0, 0]))
     if f.size and (f.min() < 0 or f.max() >= len(v)):
         raise ValueError("face indices must lie in [0, %d)" % len(v))
-    points = list(map(FreeCAD.Vector, v[:, 0].tolist(), v[:, 1].tolist(), v[:, 2].tolist()))
-    fi = f.astype(np.int64)
-    facets = list(zip(fi[:, 0].tolist(), fi[:, 1].tolist(), fi[:, 2].tolist()))
-    mesh = Mesh.Mesh((points, facets))
+    mesh = _mesh_via_ply(Mesh, v, f) if len(f) >= PLY_MIN_FACETS else None
+    if mesh is None:
+        points = list(map(FreeCAD.Vector, v[:, 0].tolist(), v[:, 1].tolist(),
+                          v[:, 2].tolist()))
+        fi = f.astype(np.int64)
+        facets = list(zip(fi[:, 0].tolist(), fi[:, 1].tolist(), fi[:, 2].tolist()))
+        mesh = Mesh.Mesh((points, facets))
     if mesh.CountPoints != len(v) or mesh.CountFacets != len(f):
         raise ValueError("FreeCAD changed the mesh (%d/%d points, %d/%d facets)"
                          % (mesh.CountPoints, len(v), mesh.CountFacets, len(f)))
+    return mesh
+
+
+# Below this many facets the Python lists are as fast as a file (and need no temporary file).
+PLY_MIN_FACETS = 2000
+
+
+def _mesh_via_ply(Mesh, v, f):
+    """Mesh.Mesh read from a binary PLY of v (n,3) and f (m,3), or None if that fails.
+
+    About 6x faster than Mesh.Mesh((points, facets)) at 100k triangles (measured: 0.02 against
+    0.12 s): FreeCAD's PLY reader builds the arrays in C++ and, like the tuple constructor,
+    keeps the point and facet order (it drops only invalid entries, which the counts check
+    catches). Points are float32 in the file as in the mesh (the same round-to-nearest).
+    """
+    import os
+    import tempfile
+    rec = np.empty(len(f), dtype=[("n", "u1"), ("i", "<i4", (3,))])
+    rec["n"] = 3
+    rec["i"] = f
+    header = ("ply\nformat binary_little_endian 1.0\nelement vertex %d\nproperty float x\n"
+              "property float y\nproperty float z\nelement face %d\n"
+              "property list uchar int vertex_indices\nend_header\n" % (len(v), len(f)))
+    fd, path = -1, None
+    try:
+        fd, path = tempfile.mkstemp(prefix="imold_mesh_", suffix=".ply")
+        with os.fdopen(fd, "wb") as out:
+            fd = -1
+            out.write(header.encode("ascii"))
+            out.write(np.ascontiguousarray(v, dtype="<f4").tobytes())
+            out.write(rec.tobytes())
+        mesh = Mesh.Mesh()
+        mesh.read(path)
+    except Exception:          # no temporary space, or a reader that refuses: the slow path
+        return None
+    finally:
+        if fd >= 0:
+            os.close(fd)
+        if path is not None:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+    if mesh.CountPoints != len(v) or mesh.CountFacets != len(f):
+        return None
     return mesh
 
 

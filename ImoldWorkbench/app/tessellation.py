@@ -1,8 +1,8 @@
 """From a mold solid to the formed surface S: base face, undercuts, clamp frame, shell, mesh.
 
 FreeCAD-side (FreeCAD/Part, gmsh when meshing; never Qt). Lengths in mm. The stages live in
-mold_analysis (1, 3), undercuts (2), formed_shell (4) and gmsh_mesher (5); their public names
-are re-exported here.
+mold_analysis (1, 3), undercuts (2), formed_shell (4), gmsh_mesher (5, gmsh in a child process:
+gmsh_process) and mesh_resolution (6); their public names are re-exported here.
 
 Pipeline (``tessellate_mold`` runs it):
 1. ``find_base_face``: the planar face lying on the forming table (outward normal = -d, lowest).
@@ -27,8 +27,10 @@ from typing import Optional
 import numpy as np
 
 from ImoldWorkbench.app.formed_shell import BOUNDARY_MODES, build_formed_shell
-from ImoldWorkbench.app.gmsh_mesher import (MAX_TRIANGLES, mesh_quality,  # noqa: F401
-                                            mesh_shell, resolution_report, small_features)
+from ImoldWorkbench.app.gmsh_process import GmshCrashed
+from ImoldWorkbench.app.gmsh_mesher import MAX_TRIANGLES, mesh_shell
+from ImoldWorkbench.app.mesh_resolution import (mesh_quality,  # noqa: F401
+                                               resolution_report, small_features)
 from ImoldWorkbench.app.mold_analysis import (TessellationError, check_base_index, check_solid,
                                               find_base_face, footprint, model_size,
                                               sheet_frame, unit_vector, vec)
@@ -76,6 +78,41 @@ def _face_namer(shape):
                  if f.distToShape(v)[0] <= tol]
         return "/".join(names[:3]) if names else "the skirt"
     return where
+
+
+def _crash_message(exc, shell, shape, mesh_size, count=3):
+    """A gmsh crash's message naming the shell face (and the mold face under it) gmsh was
+    meshing, plus the shell's smallest features: the usual cause is a sliver of a face far
+    below the mesh size that gmsh cannot close a 1D loop around."""
+    where = _face_namer(shape)
+    text = [str(exc)]
+    ent = getattr(exc, "entity", None)
+    items = shell.Faces if ent and ent[0] == 2 else shell.Edges if ent else []
+    if ent and 1 <= ent[1] <= len(items):
+        item = items[ent[1] - 1]
+        p = item.CenterOfMass
+        try:   # a curved face's centre of mass lies off it
+            p = item.distToShape(_part_vertex(p))[1][0][0]
+        except Exception:
+            pass
+        size = "%.3g mm^2" % item.Area if ent[0] == 2 else "%.3g mm long" % item.Length
+        text.append("it was meshing %s of the shell (%s, %s) on %s at (%.2f, %.2f, %.2f) mm"
+                    % ("face %d" % ent[1] if ent[0] == 2 else "edge %d" % ent[1],
+                       type(item.Surface if ent[0] == 2 else item.Curve).__name__, size,
+                       where((p.x, p.y, p.z)), p.x, p.y, p.z))
+    feats = small_features(shell, mesh_size, ratio=1.0)[:count]
+    if feats:
+        text.append("the smallest features of the shell: " + "; ".join(
+            "%s %s of %.3g mm at (%.2f, %.2f, %.2f) mm" % (
+                where(f["point"]), "a face" if f["kind"] == "narrow face" else "an edge",
+                f["size_mm"], *f["point"]) for f in feats))
+    text.append("remove or enlarge that feature in the mold")
+    return "; ".join(text)
+
+
+def _part_vertex(p):
+    import Part
+    return Part.Vertex(p)
 
 
 class _Stages:
@@ -131,8 +168,11 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
     clock.lap("frame")
     shell = build_formed_shell(shape, d, base, frame=frame, boundary=boundary)
     clock.lap("shell")
-    V, F, stats = mesh_shell(shell, mesh_size, draw_direction=d, adaptive=adaptive,
-                             threads=threads)
+    try:
+        V, F, stats = mesh_shell(shell, mesh_size, draw_direction=d, adaptive=adaptive,
+                                 threads=threads)
+    except GmshCrashed as exc:
+        raise GmshCrashed(_crash_message(exc, shell, shape, mesh_size), exc.entity) from None
     clock.lap("mesh")
     # mesh_shell's own split: export + gmsh ("mesh") and welding/orienting/topology
     clock.seconds["weld_orient"] = stats["weld_orient_seconds"]

@@ -11,7 +11,7 @@ from ImoldWorkbench.cli.common import (EXIT_OK, InputError, check_direction,
                                        check_frame_options, check_freecad_path, check_int_range,
                                        check_outputs, check_positive, number, number_text,
                                        one_line, parse_sheet, quiet_freecad_errors,
-                                       utf8_text)
+                                       utf8_text, PreferenceDefault, PreferenceFlag)
 
 
 def add_parser(subparsers):
@@ -21,19 +21,21 @@ def add_parser(subparsers):
                     "an FCStd with FormingSetup, FormedMesh and SubstrateMesh.")
     p.add_argument("mold", help="mold solid: STEP (.step/.stp), IGES or BREP file")
     p.add_argument("--out", required=True, help="output FreeCAD document (.FCStd)")
-    p.add_argument("--alpha", type=number, default=0.2143,
+    p.add_argument("--alpha", type=number, default=PreferenceDefault("alpha"),
                    help="material parameter in [0, 1] (0 = ARAP, 1 = conformal; default "
                         "0.2143 = PETG)")
-    p.add_argument("--mesh-size", type=number, default=2.0, help="target edge length, mm")
+    p.add_argument("--mesh-size", type=number, default=PreferenceDefault("mesh_size"),
+                   help="target edge length, mm")
     p.add_argument("--boundary", choices=["clamped", "free"], default="clamped")
     frame = p.add_mutually_exclusive_group()
-    frame.add_argument("--margin", type=number, default=None,
+    frame.add_argument("--margin", type=number, default=PreferenceDefault("margin"),
                        help="clamp frame margin around the footprint, mm (> 0; default 20; "
                             "--boundary clamped only)")
     frame.add_argument("--sheet", type=parse_sheet, default=None, metavar="WxH",
                        help="sheet size in mm centred on the footprint, e.g. 240x200 "
                             "(--boundary clamped only)")
-    p.add_argument("--thickness", type=number, default=0.75, help="sheet thickness, mm")
+    p.add_argument("--thickness", type=number, default=PreferenceDefault("thickness"),
+                   help="sheet thickness, mm")
     p.add_argument("--draw-direction", type=number, nargs=3, default=None,
                    metavar=("X", "Y", "Z"),
                    help="draw (forming) direction (default 0 0 1, or with --base-face the "
@@ -43,7 +45,7 @@ def add_parser(subparsers):
                         "Face<N> (default: found automatically)")
     p.add_argument("--allow-undercuts", action="store_true",
                    help="map even if the mold has undercuts")
-    p.add_argument("--uniform-mesh", action="store_true",
+    p.add_argument("--uniform-mesh", action="store_true", default=PreferenceFlag("adaptive"),
                    help="uniform edge length --mesh-size everywhere (default: adaptive, "
                         "--mesh-size is the finest size, up to 4x it on flat regions)")
     p.add_argument("--max-iterations", type=int, default=1000)
@@ -87,7 +89,10 @@ def run_map(args):
 
     from ImoldWorkbench.app.freecad_env import ensure_freecad
     FreeCAD = ensure_freecad()
-    from ImoldWorkbench import api
+    # the three modules map needs, not the whole api (its import: 0.17-0.33 s more in the venv)
+    from ImoldWorkbench.objects.forming_setup import make_forming_setup, setup_summary
+    from ImoldWorkbench.objects.forming_setup_parameters import normalise_properties
+    from ImoldWorkbench.objects.stored_map import get_forming_map
 
     props = {"Alpha": args.alpha, "MeshSize": args.mesh_size, "Boundary": args.boundary,
              "SheetThickness": args.thickness, "DrawDirection": _draw_direction(args, solid),
@@ -100,7 +105,7 @@ def run_map(args):
     else:
         props.update(FrameMode="Margin", Margin=20.0 if args.margin is None else args.margin)
     try:
-        props = api.normalise_properties(props)
+        props = normalise_properties(props)
     except (TypeError, ValueError) as exc:
         raise InputError(one_line(exc))
 
@@ -113,7 +118,7 @@ def run_map(args):
         mold.Label = utf8_text(os.path.splitext(os.path.basename(args.mold))[0])
         mold.Shape = solid
         try:
-            setup = api.make_forming_setup(doc, mold, **props)
+            setup = make_forming_setup(doc, mold, **props)
         except (TypeError, ValueError) as exc:
             raise InputError(one_line(exc))
         t_recompute = time.perf_counter()
@@ -133,9 +138,9 @@ def run_map(args):
             if err is None or isinstance(err, ValueError):
                 raise InputError(msg)
             raise RuntimeError(msg)
-        summary = api.setup_summary(setup)
+        summary = setup_summary(setup)
         summary.update(input=os.path.abspath(args.mold), output=os.path.abspath(args.out))
-        summary["map"] = api.get_forming_map(setup).summary()
+        summary["map"] = get_forming_map(setup).summary()
         # seconds per stage: STEP import, the tessellation's own stages (base face, undercuts,
         # frame, shell, mesh, weld/orient, validation), the solve, and the rest of the
         # recompute (results, meshes and colours written into the document)
@@ -151,7 +156,9 @@ def run_map(args):
         warnings = _warnings(summary)
         summary["warnings"] = warnings
         with StagedOutputs() as outputs:     # both files or neither
+            t_write = time.perf_counter()
             outputs.stage_document(doc, args.out)
+            stages["write"] = time.perf_counter() - t_write     # the FCStd (staged copy)
             if args.json:
                 outputs.stage_json(args.json, summary)
             outputs.commit()

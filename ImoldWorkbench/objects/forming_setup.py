@@ -12,8 +12,13 @@ solves the forming map and writes two Mesh::Feature children with the same conne
 Both meshes are coloured per face by areal stretch (area on S / area on D).
 
 Everything is computed into locals first and written only at the end: a failing recompute
-raises (FreeCAD marks the object invalid and shows the message), sets StatusMessage and leaves
-the previous meshes and result properties untouched.
+raises (FreeCAD marks the object invalid; a user error prints one line, no traceback), sets
+StatusMessage to "ERROR: <reason>" and keeps the previous meshes and result properties, greyed
+and flagged ResultsStale (objects.setup_errors) until a recompute succeeds again.
+
+In the GUI the recompute shows its stages (undercuts, mesh, solve, document) in the status bar
+and keeps the window painting (app.progress); Esc cancels it, also while meshing, and the
+previous results stay.
 
 Units: lengths in mm. BaseFace is a 0-based index into Mold.Shape.Faces (FreeCAD's "Face<k>"
 is index k-1); -1 picks the base face automatically.
@@ -33,6 +38,7 @@ from ImoldWorkbench.app.freecad_env import ensure_freecad
 from ImoldWorkbench.app.mold_shape import mold_solid_shape, same_placement
 from ImoldWorkbench.app.properties import add_properties
 from ImoldWorkbench.objects import object_types
+from ImoldWorkbench.objects import setup_errors
 from ImoldWorkbench.objects import setup_recompute as sr
 from ImoldWorkbench.objects.proxy_base import ProxyBase
 from ImoldWorkbench.objects.forming_setup_parameters import (PARAMETERS, PARAMETER_NAMES,
@@ -42,6 +48,14 @@ from ImoldWorkbench.objects.forming_setup_parameters import (PARAMETERS, PARAMET
 FreeCAD = ensure_freecad()
 
 STATE_VERSION = 2
+
+# The stages a recompute shows (names as in the map JSON "stages"); a re-solve starts at
+# "solve", a results refresh at "document".
+STAGES = (("undercuts", "checking the mold (base face, undercuts, frame, shell)"),
+          ("mesh", "meshing (gmsh)"),
+          ("solve", "solving the forming map"),
+          ("document", "writing the results"))
+_COMPUTING = []     # labels of the setups being computed now (re-entrancy guard)
 
 
 def _rotation_from_basis(e1, e2, d):
@@ -72,6 +86,8 @@ class FormingSetup(ProxyBase):
         self.incremental = True     # False: every recompute tessellates (objects/setup_recompute)
         self.system_cache = {}      # the solver's factorised system, reused on a re-solve
         self.last_stages = {}       # seconds per tessellation stage of the last full recompute
+        self.recent = sr.RecentMeshes()     # this session's last meshes (undo without re-mesh)
+        self.stage_progress = None  # the GUI's StageProgress while a recompute runs
 
     def ensure_properties(self, obj):
         """Add missing properties (new objects and files from older versions)."""
@@ -82,6 +98,7 @@ class FormingSetup(ProxyBase):
         for hidden in ("SolveStamp", "MeshKey", "SolveKey"):
             obj.setEditorMode(hidden, 2)
         obj.setEditorMode("RecomputeKind", 1)
+        setup_errors.ensure_stale_property(obj)
         for ptype, name, tip in (("App::PropertyLink", "Legend", "Colour scale strip"),
                                  ("App::PropertyLinkList", "LegendLabels",
                                   "Colour scale labels: title, high, low")):
@@ -121,20 +138,62 @@ class FormingSetup(ProxyBase):
 
     # ---------------------------------------------------------------- recompute
     def execute(self, obj):
+        setup_errors.restore_traceback_limit()
+        from ImoldWorkbench.app import progress
+        sp = progress.stage_progress("iMold: %s" % obj.Label, STAGES,
+                                     "recompute cancelled by the user (Esc)")
+        self.stage_progress = sp
         try:
-            result = self.compute(obj)
-        except KeyboardInterrupt as exc:
-            # FreeCAD's recompute swallows it: the caller finds it in last_error
-            self.last_error = exc
-            obj.StatusMessage = "Interrupted: the previous results are kept"
-            raise
-        except Exception as exc:
-            self.last_error = exc
-            obj.StatusMessage = "Failed: %s" % exc
-            raise
-        self.last_error = None
-        self.write_results(obj, result)
-        self.track_mold_containers(obj)   # the mold may have been moved into a container
+            try:
+                self._tick()
+                if _COMPUTING:
+                    raise setup_errors.Busy("not recomputed while forming setup '%s' is being "
+                                            "computed; recompute again when it is done"
+                                            % _COMPUTING[-1])
+                _COMPUTING.append(obj.Label)
+                try:
+                    result = self.compute(obj)
+                finally:
+                    _COMPUTING.pop()
+                if sp is not None:
+                    sp.stage("document")    # the last chance to cancel
+            except BaseException as exc:
+                # FreeCAD's recompute swallows it: the caller finds it in last_error
+                self.last_error = exc
+                try:
+                    obj.StatusMessage = setup_errors.status_text(obj, exc)
+                    setup_errors.mark_stale(obj)
+                except Exception as mark_exc:    # never hide the reason behind a second error
+                    FreeCAD.Console.PrintWarning("iMold: could not mark '%s' stale: %s\n"
+                                                 % (obj.Label, mark_exc))
+                if setup_errors.is_user_error(exc) and not isinstance(exc, KeyboardInterrupt):
+                    raise setup_errors.one_line_failure(obj, exc) from None
+                raise
+            if sp is not None:
+                sp.cancellable = False      # the writes below go in all together
+            recovered = bool(getattr(obj, setup_errors.STALE_PROPERTY, False)) or \
+                self.last_error is not None
+            self.last_error = None
+            self.write_results(obj, result)
+            setattr(obj, setup_errors.STALE_PROPERTY, False)
+            self.track_mold_containers(obj)   # the mold may have been moved into a container
+        finally:
+            if sp is not None:
+                sp.stop()
+            self.stage_progress = None
+        if recovered and FreeCAD.GuiUp:
+            # replaces the old error in the status bar (and says so in the report view)
+            FreeCAD.Console.PrintMessage("iMold: forming setup '%s' recomputed: %s\n"
+                                         % (obj.Label, obj.StatusMessage))
+
+    def _stage(self, name, detail=""):
+        if self.stage_progress is not None:
+            self.stage_progress.stage(name, detail)
+
+    def _tick(self):
+        """Between the heavy steps of a stage on the main thread: let the GUI paint."""
+        if self.stage_progress is not None:
+            self.stage_progress.tick()
 
     def compute(self, obj):
         """Tessellate and solve; returns a dict of everything to write. Touches nothing."""
@@ -150,12 +209,15 @@ class FormingSetup(ProxyBase):
         kind = sr.recompute_kind(obj, mkey, skey) if self.incremental else sr.FULL
         t0 = time.perf_counter()
         surf = None
-        if kind != sr.FULL:
+        if kind not in sr.NEW_MESH:
             try:
                 surf = sr.SavedMesh(obj)
             except ValueError:
                 kind = sr.FULL             # the saved meshes cannot be used: start afresh
+        if kind == sr.FULL and self.incremental and self.recent.mesh(mkey) is not None:
+            kind, surf = sr.CACHED, self.recent.mesh(mkey)
         if kind == sr.FULL:
+            self._stage("undercuts")
             by_sheet = params["FrameMode"] == "SheetSize"
             surf = tessellation.tessellate_mold(
                 shape, mesh_size=params["MeshSize"], boundary=params["Boundary"],
@@ -174,34 +236,32 @@ class FormingSetup(ProxyBase):
             from ImoldWorkbench.objects.stored_map import get_forming_map
             solved = get_forming_map(obj)
         else:
-            solved = self._solve(obj, surf, params, None if kind == sr.FULL else surf.uv)
+            solved = self.recent.solution(mkey, skey) if kind == sr.CACHED else None
+            if solved is None:
+                self._stage("solve", " (%d triangles)" % len(surf.faces))
+                solved = self._solve(obj, surf, params, None if kind == sr.FULL else surf.uv)
+        self._stage("document")
         t2 = time.perf_counter()
         return self._results(obj, surf, solved, params, kind, (mkey, skey), t1 - t0, t2 - t1)
 
     def _solve(self, obj, surf, params, init):
-        """solve_forming_map on surf (a FormedSurface or SavedMesh), with the GUI's progress
-        bar and Esc; ``init`` (n,2) a warm start or None."""
+        """solve_forming_map on surf (a FormedSurface, SavedMesh or MeshSnapshot); ``init``
+        (n,2) a warm start or None. In the GUI it runs beside the event loop (the window
+        paints; Esc cancels at the next iteration: the recompute then fails and the previous
+        results stay)."""
+        from ImoldWorkbench.app import progress as gui_progress
         from ImoldWorkbench.Solver import solve_forming_map
-        progress = self.progress
-        bar = None
-        if progress is None:
-            # In the GUI: a busy bar in the status bar while iterating; Esc cancels the solve
-            # (the recompute then fails and the previous results stay).
-            from ImoldWorkbench.app.progress import status_bar_progress
-            bar = status_bar_progress("iMold: forming map of %s (%d triangles)"
-                               % (obj.Label, len(surf.faces)), 0,
-                               "forming map of '%s' cancelled by the user" % obj.Label)
-            if bar is not None:
-                progress = lambda iteration, energy: bar.step()  # noqa: E731
-        try:
+        user_progress, user_cancel = self.progress, self.cancel
+
+        def solve(cancelled):
+            def cancel():
+                return cancelled() or (user_cancel is not None and user_cancel())
             return solve_forming_map(
                 surf.vertices, surf.faces, alpha=params["Alpha"], boundary=params["Boundary"],
                 draw_direction=params["DrawDirection"], tol=params["Tolerance"],
-                max_iterations=params["MaxIterations"], progress=progress, cancel=self.cancel,
+                max_iterations=params["MaxIterations"], progress=user_progress, cancel=cancel,
                 init=init, system_cache=self.system_cache)
-        finally:
-            if bar is not None:
-                bar.stop()
+        return gui_progress.run_in_worker(solve, "solve")
 
     def _results(self, obj, surf, solved, params, kind, keys, mesh_s, solve_s):
         """Everything to write (dict) from the mesh and the map; touches nothing."""
@@ -210,13 +270,15 @@ class FormingSetup(ProxyBase):
         # Only what changed is rebuilt: the formed mesh on a full recompute, the substrate
         # unless the map is kept (write_results leaves the others alone).
         formed = fcmesh.mesh_from_arrays(solved.vertices, solved.faces) \
-            if kind == sr.FULL else None
+            if kind in sr.NEW_MESH else None
+        self._tick()
         substrate = None
         uv3 = np.column_stack([solved.uv, np.zeros(len(solved.uv))])
-        if kind == sr.FULL:
+        if kind in sr.NEW_MESH:
             substrate = fcmesh.mesh_from_arrays(uv3, solved.faces)
         elif kind == sr.RESOLVE:        # the same mesh: only its points move
             substrate = fcmesh.mesh_with_points(obj.SubstrateMesh.Mesh, uv3)
+        self._tick()
         # The document stores float32 points: the map is rebuilt from what is stored (the
         # float32 rounding, fcmesh.stored_points) so that the results shown now equal the
         # results after reopening the file.
@@ -229,6 +291,7 @@ class FormingSetup(ProxyBase):
             v32, f32, uv32, validate=False, alpha=params["Alpha"], boundary=params["Boundary"],
             energy=solved.energy, iterations=solved.iterations, converged=solved.converged,
             draw_direction=params["DrawDirection"])
+        self._tick()
         areal = np.asarray(stored.areal_stretch(), dtype=float)
         stretches = np.asarray(stored.stretches(), dtype=float)
         thick = np.asarray(stored.thickness_ratio(), dtype=float)
@@ -238,6 +301,7 @@ class FormingSetup(ProxyBase):
         folded = int(np.count_nonzero(stored.folded()))
         thinnest = int(np.argmin(thick))
         centroid = v32[f32[thinnest]].mean(axis=0)
+        self._tick()
         unreliable = _unreliable_facets(surf, v32, f32)
         reliable = ~unreliable
         if reliable.any():
@@ -278,7 +342,11 @@ class FormingSetup(ProxyBase):
             "kind": kind, "formed": formed, "substrate": substrate, "placement": placement,
             "uv_bounds": (float(uv32[:, 0].min()), float(uv32[:, 0].max()),
                           float(uv32[:, 1].min()), float(uv32[:, 1].max())),
-            "colors": colors, "map": stored, "params": params,
+            "colors": colors, "map": stored, "params": params, "keys": keys,
+            "snapshot": lambda: sr.MeshSnapshot(stored, frame if getattr(surf, "frame", None)
+                                                is not None else None, quality,
+                                                len(getattr(surf, "undercuts", []) or []),
+                                                unreliable, mesh_s),
             "props": {
                 "Iterations": int(solved.iterations), "Energy": float(solved.energy),
                 "Converged": bool(solved.converged), "Triangles": int(len(f32)),
@@ -323,13 +391,19 @@ class FormingSetup(ProxyBase):
     def write_results(self, obj, result):
         from ImoldWorkbench.app import fcmesh
         formed_obj, substrate_obj = self.ensure_children(obj)
-        if result["kind"] == "full":                   # else: the same mesh, not rewritten
+        # Each write rebuilds a view in the GUI: the window paints in between (user input is
+        # held back meanwhile, app.progress), it does not wait for all of them.
+        if result["kind"] in sr.NEW_MESH:              # else: the same mesh, not rewritten
             formed_obj.Mesh = result["formed"]
+            self._tick()
         if result["kind"] != "results":
             substrate_obj.Mesh = result["substrate"]   # resets its Placement ...
+            self._tick()
         substrate_obj.Placement = result["placement"]  # ... so place it afterwards
         fcmesh.set_face_colors(formed_obj, result["colors"])
+        self._tick()
         fcmesh.set_face_colors(substrate_obj, result["colors"])
+        self._tick()
         # The children are inputs of this object in FreeCAD's graph (it links them): left
         # touched they would trigger a new solve at the next recompute.
         formed_obj.purgeTouched()
@@ -340,6 +414,9 @@ class FormingSetup(ProxyBase):
                              *result["props"]["ColorRange"])
         for name, value in result["props"].items():
             setattr(obj, name, value)
+        if self.incremental:
+            self.recent.remember(result["keys"][0], result["keys"][1], result["snapshot"],
+                                 result["map"])
         if result["kind"] == "results" and obj.SolveStamp:
             return          # the same map: dependants keep theirs (same SolveStamp)
         stamp = uuid.uuid4().hex

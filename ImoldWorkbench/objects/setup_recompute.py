@@ -1,6 +1,7 @@
-"""Which kind of recompute a FormingSetup needs, and the saved mesh to re-solve on.
+"""Which kind of recompute a FormingSetup needs, the saved mesh to re-solve on, and the
+session's recent meshes (an undo finds its earlier mesh without re-meshing).
 
-Three kinds, the cheapest that gives the same answer (RecomputeKind, and said in StatusMessage):
+Four kinds, the cheapest that gives the same answer (RecomputeKind, and said in StatusMessage):
 
 * "full": tessellate the mold and solve. Needed when the mold's geometry or placement, the draw
   direction, the base face, the boundary mode, the frame (FrameMode, Margin, SheetWidth,
@@ -11,6 +12,10 @@ Three kinds, the cheapest that gives the same answer (RecomputeKind, and said in
 * "results": nothing the map depends on changed (SheetThickness, SubstrateGap, a bare
   recompute): the stored map is kept (same SolveStamp, dependants need not recompute) and only
   the derived results and the display are rebuilt.
+* "cached": a full recompute would be needed, but this session meshed the same inputs before
+  (e.g. an undo of a mesh-size edit): that mesh (and its map, if solved with the same Alpha,
+  Tolerance and MaxIterations, else a warm-started solve on it) is written back, not re-meshed.
+  RecentMeshes keeps the last RECENT_MESHES meshes of each setup in memory (not saved).
 
 The keys are sha1 digests saved with the setup (MeshKey, SolveKey, hidden), so this also holds
 after reopening the file. A mold is identified by its shape's volume, area, centre of mass,
@@ -27,10 +32,13 @@ from ImoldWorkbench.app.mold_analysis import ShapeMemo
 MESH_PARAMETERS = ("BaseFace", "DrawDirection", "AllowUndercuts", "Boundary", "FrameMode",
                    "Margin", "SheetWidth", "SheetHeight", "MeshSize", "AdaptiveMesh")
 SOLVE_PARAMETERS = ("Alpha", "Tolerance", "MaxIterations")
-FULL, RESOLVE, RESULTS = "full", "re-solve", "results"
+FULL, RESOLVE, RESULTS, CACHED = "full", "re-solve", "results", "cached"
+NEW_MESH = (FULL, CACHED)     # kinds that write a different mesh into FormedMesh
 KIND_TEXT = {FULL: "full recompute (tessellated and solved)",
              RESOLVE: "re-solved on the saved mesh (warm start, not re-meshed)",
-             RESULTS: "results refreshed (the saved map kept)"}
+             RESULTS: "results refreshed (the saved map kept)",
+             CACHED: "mesh restored from this session's recent meshes (not re-meshed)"}
+RECENT_MESHES = 4
 
 
 def _rounded(x):
@@ -148,3 +156,54 @@ class SavedMesh:
         mask[ids[(ids >= 0) & (ids < len(self.faces))]] = True
         self.unreliable = mask
         self.mesh_seconds = float(obj.MeshSeconds)
+
+
+class MeshSnapshot:
+    """A mesh and its map as written by a recompute, with the fields SavedMesh has (vertices
+    (n,3) mm and uv (n,2) mm float32-rounded as stored, faces (m,3), frame, quality, undercuts,
+    unreliable (m,) bool, mesh_seconds) plus ``solutions``: {SolveKey: FormingMap}."""
+
+    def __init__(self, fmap, frame, quality, undercut_count, unreliable, mesh_seconds):
+        self.vertices, self.faces, self.uv = fmap.vertices, fmap.faces, fmap.uv
+        self.frame = frame
+        self.quality = {"min_angle_p1_deg": float(quality.get("min_angle_p1_deg", 0.0)),
+                        "warnings": [dict(w) for w in quality.get("warnings", ())]}
+        self.undercuts = [None] * int(undercut_count)
+        self.unreliable = np.asarray(unreliable, dtype=bool).copy()
+        self.mesh_seconds = float(mesh_seconds)
+        self.solutions = {}
+
+
+class RecentMeshes:
+    """The last ``size`` meshes of one setup in this session, keyed by MeshKey (most recent
+    last); each keeps the maps solved on it by SolveKey (at most ``size``)."""
+
+    def __init__(self, size=RECENT_MESHES):
+        self.size = int(size)
+        self._items = {}
+
+    def __len__(self):
+        return len(self._items)
+
+    def mesh(self, mkey):
+        """The MeshSnapshot of MeshKey ``mkey`` or None."""
+        return self._items.get(mkey)
+
+    def solution(self, mkey, skey):
+        """The FormingMap solved on mesh ``mkey`` with SolveKey ``skey`` or None."""
+        snap = self._items.get(mkey)
+        return None if snap is None else snap.solutions.get(skey)
+
+    def remember(self, mkey, skey, snapshot_factory, fmap):
+        """Keep map ``fmap`` (SolveKey ``skey``) on mesh ``mkey``; ``snapshot_factory()`` makes
+        the MeshSnapshot when the mesh is new here. The oldest mesh goes beyond ``size``."""
+        snap = self._items.pop(mkey, None)
+        if snap is None:
+            snap = snapshot_factory()
+        self._items[mkey] = snap
+        snap.solutions.pop(skey, None)
+        snap.solutions[skey] = fmap
+        while len(snap.solutions) > self.size:
+            snap.solutions.pop(next(iter(snap.solutions)))
+        while len(self._items) > self.size:
+            self._items.pop(next(iter(self._items)))

@@ -1,5 +1,9 @@
 """The forming map stored in a recomputed FormingSetup: rebuilt from its FormedMesh and
-SubstrateMesh children (same connectivity) without solving, cached per solve (SolveStamp)."""
+SubstrateMesh children (same connectivity) without solving, cached per solve (SolveStamp).
+
+After a failed recompute the setup keeps its last good map (ResultsStale True, see
+objects.setup_errors): get_forming_map still returns it; results_stale says so.
+"""
 
 from ImoldWorkbench.objects import object_types
 
@@ -46,3 +50,9 @@ def map_from_meshes(setup):
                                   boundary=setup.SolvedBoundary, energy=setup.Energy,
                                   iterations=setup.Iterations, converged=setup.Converged,
                                   draw_direction=tuple(setup.SolvedDrawDirection))
+
+
+def results_stale(setup):
+    """True when the setup's stored results are older than its inputs (its last recompute
+    failed or was cancelled; the map returned by get_forming_map is the last good one)."""
+    return bool(getattr(setup, "ResultsStale", False))

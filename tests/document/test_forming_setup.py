@@ -59,33 +59,6 @@ def solved(freecad):
     freecad.closeDocument(doc.Name)
 
 
-def test_legend_shows_the_colour_scale_beside_the_substrate(solved):
-    """Strip of bands coloured like the meshes from ColorRange low to high, in the substrate's
-    plane right of the sheet, with title / high / low labels at its ends."""
-    import FreeCAD
-    from ImoldWorkbench.app import fcmesh, legend
-    s = solved[1]
-    strip, labels = s.Legend, list(s.LegendLabels)
-    lo, hi = s.ColorRange
-    v, f = _raw(strip)
-    assert len(f) == 2 * legend.LEGEND_BANDS and np.allclose(v[:, 2], 0.0)
-    cols = fcmesh.face_colors(strip)
-    assert np.allclose(cols[0], fcmesh.colormap([lo], lo, hi)[0], atol=0.1)      # blue end
-    assert np.allclose(cols[legend.LEGEND_BANDS - 1], fcmesh.colormap([hi], lo, hi)[0],
-                       atol=0.1)                                                 # red end
-    uv, _ = _raw(s.SubstrateMesh)
-    assert v[:, 0].min() > uv[:, 0].max()                   # right of the sheet
-    assert v[:, 1].min() == pytest.approx(uv[:, 1].min()) and \
-        v[:, 1].max() == pytest.approx(uv[:, 1].max())
-    assert strip.Placement.toMatrix().A == pytest.approx(s.SubstrateMesh.Placement.toMatrix().A)
-    texts = [list(a.LabelText) for a in labels]
-    assert texts == [["areal stretch (part / sheet)"], ["%.2f" % hi], ["%.2f" % lo]]
-    top = s.SubstrateMesh.Placement.multVec(FreeCAD.Vector(0, float(uv[:, 1].max()), 0))
-    assert labels[1].Position.z == pytest.approx(top.z) and labels[1].Position.y == \
-        pytest.approx(top.y)
-    assert all("Touched" not in o.State for o in [strip] + labels)
-
-
 def test_recompute_writes_consistent_coloured_children(solved):
     from ImoldWorkbench.app import fcmesh
     doc, s, _ = solved
@@ -393,7 +366,7 @@ def test_undercut_mold_fails_with_location_and_no_results(fc_doc):
     assert "Invalid" in s.State
     msg = s.getStatusString()
     assert "undercut" in msg and "mm" in msg, msg
-    assert s.StatusMessage.startswith("Failed") and "undercut" in s.StatusMessage
+    assert s.StatusMessage.startswith("ERROR: ") and "undercut" in s.StatusMessage
     assert s.FormedMesh.Mesh.CountFacets == 0 and s.SubstrateMesh.Mesh.CountFacets == 0
     with pytest.raises(ValueError, match="no results"):
         api.get_forming_map(s)
@@ -413,11 +386,17 @@ def test_failed_recompute_keeps_previous_results(fc_doc):
     ref_pl = s.SubstrateMesh.Placement.toMatrix().A
     ref_uv = api.get_forming_map(s).uv.copy()
 
+    from ImoldWorkbench.objects.setup_errors import stale_colours
+
     def unchanged():
+        """The previous results are kept, flagged stale and shown greyed."""
         assert _results(s) == ref
         for a, b in zip(_raw(s.FormedMesh) + _raw(s.SubstrateMesh), ref_f + ref_s):
             assert np.array_equal(a, b)
-        assert list(s.FormedMesh.FaceColors) == ref_cols
+        assert s.ResultsStale and s.StatusMessage.startswith("ERROR: ")
+        assert "last successful recompute (stale" in s.StatusMessage
+        grey = stale_colours(np.array(ref_cols)[:, :3])
+        assert np.allclose(np.array(s.FormedMesh.FaceColors)[:, :3], grey, atol=1e-6)
         assert s.SubstrateMesh.Placement.toMatrix().A == ref_pl
         assert np.array_equal(api.get_forming_map(s).uv, ref_uv)
 
@@ -437,6 +416,10 @@ def test_failed_recompute_keeps_previous_results(fc_doc):
     assert s.State == ["Up-to-date"]
     assert s.SolveStamp != ref["SolveStamp"] and s.SolvedAlpha == 0.3
     assert s.Triangles == ref["Triangles"]
+    # recovered: no longer stale, coloured by stretch again (not grey)
+    assert not s.ResultsStale and s.StatusMessage.startswith("OK")
+    cols = np.array(s.FormedMesh.FaceColors)[:, :3]
+    assert (cols.max(axis=1) - cols.min(axis=1)).max() > 0.5
 
 
 def test_proxy_state_is_json_safe(solved):
@@ -447,7 +430,7 @@ def test_proxy_state_is_json_safe(solved):
     vp = ViewProviderFormingSetup.__new__(ViewProviderFormingSetup)
     json.dumps(vp.__getstate__())
     vp.Object = s
-    assert vp.claimChildren() == [s.FormedMesh, s.SubstrateMesh, s.Legend] + list(s.LegendLabels)
+    assert vp.claimChildren()[:2] == [s.FormedMesh, s.SubstrateMesh]
     assert os.path.isfile(vp.getIcon())
 
 

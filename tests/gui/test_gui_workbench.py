@@ -32,13 +32,19 @@ def test_toolbar_and_menu_have_new_forming_setup(gui):
     assert gui["toolbar_visible"] == [True]
 
 
-def test_no_suitable_selection_gives_message_and_no_object(gui):
+def test_no_suitable_selection_greys_the_command_out(gui):
     for case in ("no_selection", "face_selected"):
         c = gui[case]
+        assert c["active"] is False, case
         assert c["objects_after"] == c["objects_before"], case
-        assert len(c["dialogs"]) == 1, (case, c["dialogs"])
-    assert "Select the mold" in gui["no_selection"]["dialogs"][0]["text"]
-    assert "contains no solid" in gui["face_selected"]["dialogs"][0]["text"]
+        assert c["dialogs"] == [], (case, c["dialogs"])        # greyed: runCommand does nothing
+    f = gui["face_selected"]
+    assert len(f["activated_dialogs"]) == 1 and f["objects_after_activated"] == \
+        f["objects_before"]
+    assert "contains no solid" in f["activated_dialogs"][0]["text"]
+    # that error leaves the status bar once a setup is created
+    sb = gui["status_bar_after_create"]
+    assert sb.startswith("iMold: forming setup 'FormingSetup' created: OK"), sb
 
 
 def test_command_creates_recomputed_setup(gui):
@@ -48,9 +54,8 @@ def test_command_creates_recomputed_setup(gui):
     assert s["mold"] == "Mold"
     assert "Invalid" not in s["state"] and "Touched" not in s["state"], s["state"]
     assert s["status"].startswith("OK"), s["status"]
-    # one FeaturePython, its two meshes and the colour legend (a strip and three labels)
-    assert gui["created"] == sorted(["App::FeaturePython", "Mesh::Feature", "Mesh::Feature",
-                                     "Mesh::Feature"] + ["App::Annotation"] * 3)
+    # one FeaturePython and its two meshes (the colour bar is drawn on the screen, no object)
+    assert gui["created"] == sorted(["App::FeaturePython", "Mesh::Feature", "Mesh::Feature"])
     # both meshes present, same connectivity, coloured per face
     assert s["triangles"] > 1000
     assert s["formed_facets"] == s["substrate_facets"] == s["triangles"]
@@ -103,10 +108,11 @@ def test_task_panel_refuses_or_rolls_back_bad_edits(gui):
     assert m0["accepted"] is False and m0["dialog_open"] and m0["undo_added"] == 0
     assert len(m0["dialogs"]) == 1 and "MeshSize" in m0["dialogs"][0]["text"]
     assert "must be > 0" in m0["dialogs"][0]["text"] and m0["mesh_size"] > 0
-    bf = b["baseface"]     # fails in the recompute: rolled back, recomputed with the old values
+    bf = b["baseface"]     # refused too (the panel checks it against the mold's faces)
     assert bf["accepted"] is False and bf["dialog_open"] and bf["undo_added"] == 0
-    assert len(bf["dialogs"]) == 1 and "previous values are restored" in bf["dialogs"][0]["text"]
-    assert "BaseFace" in bf["dialogs"][0]["text"] and bf["base_face"] == -1
+    assert len(bf["dialogs"]) == 1 and bf["dialogs"][0]["text"].startswith("Cannot apply")
+    assert "BaseFace" in bf["dialogs"][0]["text"] and "not a face of the mold" in \
+        bf["dialogs"][0]["text"] and bf["base_face"] == -1
     assert bf["state"] == ["Up-to-date"]
     assert bf["facets"] == b["facets0"] > 0
     assert b["enabled"]["margin_mode"] == {"Margin": True, "SheetWidth": False}
@@ -182,9 +188,14 @@ def test_package_xml_is_valid_addon_metadata(freecad):
 
 def test_recompute_progress_bar_and_cancel(gui):
     c = gui["cancel"]
-    (text, steps), = c["calls"]["start"]
-    assert text.startswith("iMold: forming map of") and "triangles" in text and steps == 0
-    assert c["calls"]["next"] == 2 and c["calls"]["stop"] == 1
-    assert "Invalid" in c["state"] and "cancelled by the user" in c["status"]
+    starts = c["calls"]["start"]
+    # an alpha change re-solves: the solve stage, then (if the solve beat the abort) writing
+    assert starts[0][0].startswith("iMold: ") and "3/4 solving the forming map (" in \
+        starts[0][0] and starts[0][0].endswith("(Esc cancels)") and starts[0][1] == 0
+    assert [t for t, _ in starts[1:]] in ([], [starts[0][0].split(": 3/4")[0] +
+                                             ": 4/4 writing the results (Esc cancels)"])
+    assert c["calls"]["next"] == 2 and c["calls"]["stop"] == len(starts)
+    assert "Invalid" in c["state"] and c["status"].startswith("CANCELLED: ")
+    assert "cancelled by the user" in c["status"] and c["stale"]
     assert c["stamp_kept"] and c["facets_kept"] and c["solved_alpha"] == 0.5
     assert c["after_recompute"] == ["Up-to-date"]

@@ -47,13 +47,15 @@ def body(r):
     doc = FreeCAD.newDocument("ImoldGuiTest")
     fcgui_inside.pump(0.3)
 
-    # 1. nothing selected: a message, no new object
+    # 1. nothing selected: the command is greyed out (running it does nothing), no new object
     FreeCADGui.Selection.clearSelection()
     n0 = len(doc.Objects)
+    fcgui_inside.pump(0.3)
+    active = FreeCADGui.Command.get(CMD).isActive()
     FreeCADGui.runCommand(CMD)
     fcgui_inside.pump(0.5)
     r["no_selection"] = {"objects_before": n0, "objects_after": len(doc.Objects),
-                         "dialogs": list(fcgui_inside.DIALOGS)}
+                         "dialogs": list(fcgui_inside.DIALOGS), "active": active}
     del fcgui_inside.DIALOGS[:]
 
     # 2. a face (no solid) selected: a message, no new object
@@ -63,10 +65,19 @@ def body(r):
     FreeCADGui.Selection.clearSelection()
     FreeCADGui.Selection.addSelection(plane)
     n0 = len(doc.Objects)
+    fcgui_inside.pump(0.3)
+    active = FreeCADGui.Command.get(CMD).isActive()
     FreeCADGui.runCommand(CMD)
     fcgui_inside.pump(0.5)
     r["face_selected"] = {"objects_before": n0, "objects_after": len(doc.Objects),
-                          "dialogs": list(fcgui_inside.DIALOGS)}
+                          "dialogs": list(fcgui_inside.DIALOGS), "active": active}
+    del fcgui_inside.DIALOGS[:]
+    # the command's own message when run anyway (e.g. from a macro): the reason, no object
+    from ImoldWorkbench.Commands.cmd_forming_setup import NewFormingSetup
+    NewFormingSetup().Activated()
+    fcgui_inside.pump(0.3)
+    r["face_selected"]["activated_dialogs"] = list(fcgui_inside.DIALOGS)
+    r["face_selected"]["objects_after_activated"] = len(doc.Objects)
     del fcgui_inside.DIALOGS[:]
     doc.removeObject(plane.Name)
     doc.recompute()
@@ -90,6 +101,7 @@ def body(r):
                      if line.startswith(">>> ") and ("imold_api" in line
                                                      or line.endswith(".recompute()"))]
     r["mold_selected_dialogs"] = list(fcgui_inside.DIALOGS)
+    r["status_bar_after_create"] = fcgui_inside.status_bar()    # the earlier error replaced
     del fcgui_inside.DIALOGS[:]
     new = [o for o in doc.Objects if o.Name not in names0]
     setups = setups_of(doc)
@@ -166,8 +178,10 @@ def body(r):
         r["bad_edits"] = bad
         del fcgui_inside.DIALOGS[:]     # recorded above; later steps count their own
 
-        # 4c. the recompute shows FreeCAD's progress bar; Esc there (simulated: the bar's next()
-        # raises as FreeCAD's does on abort) cancels the solve and keeps the previous results
+        # 4c. the recompute shows its stages in FreeCAD's progress bar too (it is ignored
+        # inside doc.recompute, whose own "Recompute..." bar runs; the status-bar stages come
+        # from gui.recompute_feedback, see test_gui_setup_feedback); an abort there (simulated:
+        # the bar's next() raises as FreeCAD's does) cancels and keeps the previous results
         real_indicator = FreeCAD.Base.ProgressIndicator
         calls = {"start": [], "next": 0, "stop": 0}
 
@@ -192,7 +206,7 @@ def body(r):
         r["cancel"] = {"calls": calls, "state": list(s.State), "status": s.StatusMessage,
                        "stamp_kept": s.SolveStamp == stamp0,
                        "facets_kept": s.FormedMesh.Mesh.CountFacets == facets0,
-                       "solved_alpha": s.SolvedAlpha}
+                       "solved_alpha": s.SolvedAlpha, "stale": bool(s.ResultsStale)}
         s.Alpha = 0.5
         doc.recompute()
         r["cancel"]["after_recompute"] = list(s.State)
