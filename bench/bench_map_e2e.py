@@ -11,12 +11,12 @@ interpreter, in the same run:
   validation, solve, document, write); "other" is the wall time outside all of them (process
   start, module imports, summary, exit).
 - with --in-process-too, the map again with IMOLD_GMSH_IN_PROCESS=1 (gmsh in the map's own
-  process instead of a forked child): the cost of isolating gmsh (app/gmsh_process.py).
+  process instead of a child process): the cost of isolating gmsh (app/gmsh_process.py).
 - with --baseline DIR, the map of another checkout (the code before a change), interleaved
   with the others so that all see the same load.
 - bare gmsh: in a fresh process of the same interpreter, the formed shell built exactly as the
   map builds it (tessellation's own functions), handed to the mesher's own gmsh session
-  (gmsh_mesher._run_gmsh: the same .brep, options and adaptive size field) and timed from
+  (gmsh_session.run_gmsh: the same .brep, options and adaptive size field) and timed from
   gmsh.initialize to the last element read: the mesh alone, no Python around it.
 CPU seconds too (the map process with its gmsh child; gmsh's own session for bare), which load
 from other processes disturbs far less than wall time. Minimum of ``--repeats`` runs each
@@ -61,6 +61,7 @@ def bare_gmsh(step, h, adaptive=True):
     import Part
     from ImoldWorkbench.app import gmsh_mesher as G
     from ImoldWorkbench.app import tessellation as T
+    from ImoldWorkbench.app.gmsh_session import run_gmsh
     s = Part.Shape()
     s.read(step)
     shape = s.Solids[0]
@@ -74,7 +75,7 @@ def bare_gmsh(step, h, adaptive=True):
         shell.exportBrep(brep)
         gmsh = G._import_gmsh()
         t, c = time.perf_counter(), time.process_time()
-        _, _, tris, _, _ = G._run_gmsh(gmsh, brep, float(h), True, 6, adaptive)
+        _, _, tris, _, _ = run_gmsh(gmsh, brep, float(h), True, 6, adaptive)
         return time.perf_counter() - t, int(len(tris)), time.process_time() - c
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

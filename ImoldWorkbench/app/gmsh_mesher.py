@@ -1,8 +1,9 @@
 """Meshing a shell with gmsh (OCC kernel, Frontal-Delaunay): a uniform target edge length or an
 adaptive one (fine on curvature and near feature edges, graded out to a coarse size on flat
 regions); welded, consistently oriented triangles with normals toward +d, their quality and
-topology. gmsh runs in a forked child (app.gmsh_process) where it can, so that a gmsh crash is
-an error, not the end of FreeCAD; the resolution checks live in app.mesh_resolution (re-exported
+topology. gmsh runs in a child process (app.gmsh_process) where it can, so that a gmsh crash
+is an error, not the end of FreeCAD, and a cancel stops it at once; the gmsh session itself is
+app.gmsh_session; the resolution checks live in app.mesh_resolution (re-exported
 here)."""
 
 import math
@@ -17,6 +18,9 @@ import numpy as np
 
 from ImoldWorkbench.app import gmsh_process
 from ImoldWorkbench.app.atomic_write import WriteError
+from ImoldWorkbench.app.gmsh_session import (ADAPTIVE_BAND, ADAPTIVE_CREASE_DEG,  # noqa: F401
+                                             ADAPTIVE_GRADATION, ADAPTIVE_MAX_FACTOR,
+                                             ADAPTIVE_PER_2PI, GmshSessionError, run_gmsh)
 from ImoldWorkbench.app.interrupts import import_uninterrupted
 from ImoldWorkbench.app.mesh_resolution import (FEATURE_RATIO, MAX_FEATURE_WARNINGS,  # noqa: F401
                                                MIN_ANGLE_BAR_DEG, QUALITY_BAR_FRACTION,
@@ -109,13 +113,6 @@ def orient_mesh(X, F, ent, d):
     return flipped
 
 
-def _gmsh_running(gmsh):
-    try:
-        return len(gmsh.model.list()) > 0
-    except Exception:
-        return False
-
-
 def _import_gmsh():
     """Import gmsh; its module import resets SIGINT, which only the main thread may do (the
     caller's handler is put back: app.interrupts.import_uninterrupted)."""
@@ -132,23 +129,6 @@ def _import_gmsh():
 _GMSH_LOCK = threading.Lock()
 
 
-# Uniform edge length h everywhere: no curvature or point sizing (a .brep carries no sizes).
-_GMSH_OPTIONS = (("General.Terminal", 0), ("Mesh.MeshSizeFromCurvature", 0),
-                 ("Mesh.MeshSizeExtendFromBoundary", 1), ("Mesh.MeshSizeFromPoints", 0),
-                 ("Mesh.ElementOrder", 1), ("Mesh.RecombineAll", 0))
-
-# Adaptive sizing (mesh_shell(adaptive=True)): the size is h within ADAPTIVE_BAND * h of a
-# feature curve (a curve of a curved face, or a crease between planar faces turning more than
-# ADAPTIVE_CREASE_DEG), grows by ADAPTIVE_GRADATION mm per mm of distance beyond, and is at most
-# ADAPTIVE_MAX_FACTOR * h; on a curved face it is also at most its radius of curvature times
-# 2 pi / ADAPTIVE_PER_2PI (gmsh's curvature sizing). Measured in bench/RESULTS_molds.md.
-ADAPTIVE_MAX_FACTOR = 4.0
-ADAPTIVE_GRADATION = 0.25
-ADAPTIVE_BAND = 1.0
-ADAPTIVE_PER_2PI = 48
-ADAPTIVE_CREASE_DEG = 5.0
-
-
 def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=MAX_TRIANGLES,
                algorithm=6, adaptive=False, threads=None, isolate=None):
     """Mesh a shell with gmsh at target edge length ``mesh_size`` (mm).
@@ -159,8 +139,9 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     ``adaptive``: False, uniform size; True, ``mesh_size`` is the finest size (curvature, near
     feature curves) graded to ADAPTIVE_MAX_FACTOR * mesh_size on flat regions (see ADAPTIVE_*).
     ``threads``: gmsh General.NumThreads (None: gmsh's default, one).
-    ``isolate``: mesh in a forked child process (app.gmsh_process), so that a gmsh crash raises
-    GmshCrashed (a TessellationError) instead of ending this process; None: where fork exists.
+    ``isolate``: mesh in a child process (app.gmsh_process), so that a gmsh crash raises
+    GmshCrashed (a TessellationError) instead of ending this process; None: where a Python
+    executable for the child is found (gmsh_process.available).
 
     Returns (vertices (n,3) mm, faces (m,3) int, stats dict). Vertices are welded across shared
     edges, unreferenced nodes removed; faces consistently wound with the area-weighted normal
@@ -195,7 +176,8 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     old_sigint = signal.getsignal(signal.SIGINT) if main else None
     tmpdir = tempfile.mkdtemp(prefix="imold_tess_")
     try:
-        gmsh = _import_gmsh()
+        isolate = gmsh_process.available() if isolate is None else bool(isolate)
+        gmsh = None if isolate else _import_gmsh()
         brep = os.path.join(tmpdir, "shell.brep")
         try:
             shell_shape.exportBrep(brep)
@@ -204,21 +186,26 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
                                    "temporary folder full? (TMPDIR=%s)"
                              % (" ".join(str(exc).split()), tempfile.gettempdir())) from exc
         t_brep = time.perf_counter()
-        info = {}
-        isolate = gmsh_process.available() if isolate is None else bool(isolate)
-
-        def session():
-            got = {}
-            out = _run_gmsh(gmsh, brep, h, False, algorithm, bool(adaptive), threads, got,
-                            terminal=isolate)
-            return out, got
+        info = {"gmsh_isolated": isolate}
 
         def run():
             with _GMSH_LOCK:
-                # a gmsh crash (C++ terminate) ends only the child: a TessellationError here
-                out, got = gmsh_process.run_isolated(session, tmpdir) if isolate else session()
-            info.update(got)
-            return out
+                if isolate:
+                    # a gmsh crash (C++ terminate) ends only the child: a TessellationError here
+                    arrays, meta = gmsh_process.run_task(
+                        "ImoldWorkbench.app.gmsh_session", "mesh_task",
+                        {"path": brep, "h": h, "algorithm": int(algorithm),
+                         "adaptive": bool(adaptive), "threads": threads})
+                    info.update(meta["info"], gmsh_version=meta["gmsh_version"])
+                    return (arrays["tags"], arrays["coords"], arrays["tris"], arrays["ents"],
+                            meta["warnings"])
+                got = {}
+                try:
+                    out = run_gmsh(gmsh, brep, h, False, algorithm, bool(adaptive), threads, got)
+                except GmshSessionError as exc:
+                    raise TessellationError(str(exc)) from None
+                info.update(got, gmsh_version=getattr(gmsh, "__version__", "?"))
+                return out
         # From the main thread gmsh runs in a worker, so that Ctrl-C and SIGTERM are answered
         # at once (a Python signal handler would wait for the whole mesh generation).
         tags, coords, tris, ents, warnings = _in_worker(run) if main else run()
@@ -251,7 +238,6 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
              "non_manifold_edges": nonman, "area_mm2": float(tri_area.sum()),
              "shell_area_mm2": area, "welded_duplicates": int(welded),
              "collapsed_triangles": collapsed, "gmsh_algorithm": int(algorithm),
-             "gmsh_version": getattr(gmsh, "__version__", "?"),
              "gmsh_warnings": warnings[:20], "adaptive": bool(adaptive),
              "gmsh_threads": int(threads or 1), "brep_seconds": t_brep - t0,
              "gmsh_run_seconds": t_gmsh - t_brep,
@@ -265,10 +251,11 @@ def _in_worker(fn):
     """fn() in a daemon thread while this (main) thread waits in short joins, where signal
     handlers run: an interrupt raises KeyboardInterrupt here at once. In the GUI each wait also
     lets the window paint and shows the "mesh" stage (app.progress.waiting); Esc there raises
-    SolveCancelled. gmsh cannot be stopped mid-mesh, so on an interrupt or a cancel the thread
-    is left to finish on its own (it holds the gmsh lock until then; the CLI exits without
-    waiting). Nothing here touches the document, so events processed meanwhile see it as it
-    was."""
+    SolveCancelled. On an interrupt or a cancel a meshing child process is killed, so the thread
+    ends at once; gmsh in this process (IMOLD_GMSH_IN_PROCESS) cannot be stopped mid-mesh, and
+    its thread is left to finish on its own (it holds the gmsh lock until then; the CLI exits
+    without waiting). Nothing here touches the document, so events processed meanwhile see it as
+    it was."""
     from ImoldWorkbench.app import progress
     box = {}
 
@@ -279,152 +266,16 @@ def _in_worker(fn):
             box["error"] = exc
     t = threading.Thread(target=work, name="imold-gmsh", daemon=True)
     t.start()
-    while t.is_alive():
-        progress.waiting("mesh")
-        t.join(progress.PUMP_INTERVAL_S)
+    try:
+        while t.is_alive():
+            progress.waiting("mesh")
+            t.join(progress.PUMP_INTERVAL_S)
+    except BaseException:
+        gmsh_process.kill_running()
+        raise
     if "error" in box:
         raise box["error"]
     return box["result"]
-
-
-def _adaptive_field(gmsh, h):
-    """Background size field of the adaptive mesh (see ADAPTIVE_*) in the current model.
-
-    Returns (number of feature curves, coarsest size). Distances are to points sampled every
-    h/2 along the feature curves (curves of similar sample count share one Distance field).
-    """
-    hmax = ADAPTIVE_MAX_FACTOR * h
-    plane = {}
-    for _, s in gmsh.model.getEntities(2):
-        if gmsh.model.getType(2, s) == "Plane":
-            plane[s] = np.asarray(gmsh.model.getNormal(s, [0.0, 0.0]), dtype=float)
-    cos_crease = math.cos(math.radians(ADAPTIVE_CREASE_DEG))
-    groups = {}
-    for _, c in gmsh.model.getEntities(1):
-        up = [int(s) for s in gmsh.model.getAdjacencies(1, c)[0]]
-        if not up:
-            continue
-        flat = [s for s in up if s in plane]
-        if len(flat) == len(up) and (len(up) < 2 or all(
-                abs(float(plane[up[0]] @ plane[s])) >= cos_crease for s in up[1:])):
-            continue        # a free edge of a plane, or planes meeting (nearly) flush
-        length = float(gmsh.model.occ.getMass(1, c))
-        n = max(8, int(2 ** math.ceil(math.log2(max(1.0, 2.0 * length / h)))))
-        groups.setdefault(min(n, 4096), []).append(c)
-    features = sum(len(g) for g in groups.values())
-    if not features:
-        return 0, hmax
-    field = gmsh.model.mesh.field
-    dist = []
-    for n, curves in sorted(groups.items()):
-        f = field.add("Distance")
-        field.setNumbers(f, "CurvesList", curves)
-        field.setNumber(f, "NumPointsPerCurve", n)
-        dist.append(f)
-    if len(dist) > 1:
-        f = field.add("Min")
-        field.setNumbers(f, "FieldsList", dist)
-        dist = [f]
-    t = field.add("Threshold")
-    field.setNumber(t, "InField", dist[0])
-    field.setNumber(t, "SizeMin", h)
-    field.setNumber(t, "SizeMax", hmax)
-    field.setNumber(t, "DistMin", ADAPTIVE_BAND * h)
-    field.setNumber(t, "DistMax", ADAPTIVE_BAND * h + (hmax - h) / ADAPTIVE_GRADATION)
-    field.setAsBackgroundMesh(t)
-    return features, hmax
-
-
-def _run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=None,
-              terminal=False):
-    """One gmsh session: the shell in (a .brep file at ``path``), raw nodes and triangles out.
-
-    Returns (node tags (k,), coords (k,3), triangles (m,3) of node tags, gmsh surface tag per
-    triangle (m,), warnings). Starts and finalises its own session, or, if the caller has one
-    running, works in a model of its own and restores the caller's model and options.
-    ``terminal``: gmsh also prints its messages (to a child's log, app.gmsh_process).
-    """
-    shared = _gmsh_running(gmsh)
-    saved, prev_model, warnings = {}, None, []
-    if shared:
-        prev_model = gmsh.model.getCurrent()
-    else:
-        try:
-            # gmsh >= 4.11 (Debian 13) installs a SIGINT handler unless told not to, which
-            # Python refuses outside the main thread (the mesh runs in a worker thread)
-            gmsh.initialize(readConfigFiles=False, interruptible=False)
-        except TypeError:               # gmsh 4.8 (Debian 12) has no such argument
-            gmsh.initialize(readConfigFiles=False)
-    try:
-        hmax = ADAPTIVE_MAX_FACTOR * h if adaptive else h
-        options = _GMSH_OPTIONS + (("Mesh.Algorithm", algorithm), ("Mesh.MeshSizeMin", h),
-                                   ("Mesh.MeshSizeMax", hmax))
-        if adaptive:
-            # the field alone: sizes extended from the (fine) boundary would undo the grading
-            options += (("Mesh.MeshSizeFromCurvature", ADAPTIVE_PER_2PI),
-                        ("Mesh.MeshSizeExtendFromBoundary", 0))
-        if threads:
-            options += (("General.NumThreads", threads), ("Mesh.MaxNumThreads2D", threads))
-        if terminal:
-            options += (("General.Terminal", 1),)
-        for name, value in options:
-            if shared and name not in saved:
-                saved[name] = gmsh.option.getNumber(name)
-            gmsh.option.setNumber(name, value)
-        if not shared:  # the logger is global: leave a caller's alone
-            gmsh.logger.start()
-        gmsh.model.add("imold_formed_shell")
-        gmsh.model.occ.importShapes(path)
-        gmsh.model.occ.synchronize()
-        if adaptive:
-            t = time.perf_counter()
-            features, _ = _adaptive_field(gmsh, h)
-            if info is not None:
-                info.update(feature_curves=features, max_mesh_size=hmax,
-                            size_field_seconds=time.perf_counter() - t)
-        gmsh.model.mesh.generate(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        tris, ents = [], []
-        for dim, tag in gmsh.model.getEntities(2):
-            types, _, nodes = gmsh.model.mesh.getElements(dim, tag)
-            for t, nd in zip(types, nodes):
-                if t != 2:
-                    raise TessellationError(f"gmsh produced non-triangle surface elements "
-                                            f"(type {int(t)}) on surface {tag}")
-                tris.append(np.asarray(nd, dtype=np.int64).reshape(-1, 3))
-                ents.append(np.full(len(tris[-1]), tag, dtype=np.int64))
-        if not shared:
-            warnings = [m for m in gmsh.logger.get() if m.startswith(("Warning", "Error"))]
-    except TessellationError:
-        raise
-    except Exception as exc:
-        raise TessellationError(f"gmsh failed to mesh the formed shell at mesh size {h:g} mm: "
-                                f"{exc}")
-    finally:
-        if shared:
-            try:
-                gmsh.model.remove()
-                if prev_model is not None:
-                    gmsh.model.setCurrent(prev_model)
-                for name, value in saved.items():
-                    gmsh.option.setNumber(name, value)
-            except Exception:
-                pass
-        else:
-            try:
-                gmsh.logger.stop()
-            except Exception:
-                pass
-            try:
-                gmsh.finalize()
-            except ValueError:  # its SIGINT reset fails outside the main thread; harmless
-                if main:
-                    raise
-    if not tris or not sum(len(t) for t in tris):
-        raise TessellationError(f"gmsh produced no triangles at mesh size {h:g} mm "
-                                f"({'; '.join(warnings[:3])})")
-    return (np.asarray(tags, dtype=np.int64), np.asarray(coords, dtype=float).reshape(-1, 3),
-            np.concatenate(tris), np.concatenate(ents), warnings)
 
 
 def _weld(tags, coords, tris):

@@ -1,28 +1,35 @@
-"""gmsh in a forked child process, so that a gmsh crash (Debian's gmsh 4.8 ends the whole process
-with C++ ``terminate`` on some shells) becomes a TessellationError instead of the end of FreeCAD.
+"""gmsh in a child process, so that a gmsh crash (Debian's gmsh 4.8 ends the whole process with
+C++ ``terminate`` on some shells) becomes a TessellationError instead of the end of FreeCAD, and
+a cancelled mesh can be stopped at once.
 
-POSIX only (``os.fork``); elsewhere the caller runs gmsh in its own process. The child inherits
-the loaded gmsh library and the .brep on disk, runs one function, pickles its result into a file
-of the work folder and leaves with ``os._exit`` (no Python or Qt clean-up runs in it). gmsh's
-terminal output goes to a log file there, so the last error before a crash can be reported.
-Measured overhead: 3-9 ms per fork (a 140 MB FreeCAD process); mesh_shell on car_panel at
-0.9 mm (95.6k triangles) took 3.05 s isolated against 3.04 s in-process (min of 3 each).
+The child is a fresh interpreter of this Python (app.gmsh_child), not a fork: forking a threaded
+process (FreeCAD's GUI, OpenMP) deadlocked the child under FreeCAD 1.0. It reads the .brep the
+parent wrote, answers through a pipe (so a file-size limit of the parent does not cut the answer
+short) and its gmsh messages come back on stderr, so the last error before a crash can be
+reported. Cost: one interpreter start with numpy and gmsh, about 0.2 s (measured in
+bench/RESULTS_molds.md); in the GUI a spare child is started after each mesh, imports done, so
+the next recompute does not wait for it. Where no Python executable is found (an embedded FreeCAD without one)
+the caller meshes in its own process.
 """
 
+import atexit
+import importlib.util
+import io
+import json
 import os
-import pickle
 import re
 import signal
+import subprocess
 import sys
-import warnings
+import threading
 
 from ImoldWorkbench.app.mold_analysis import TessellationError
 
-LOG_NAME = "gmsh_log.txt"
-RESULT_NAME = "gmsh_result.pickle"
 _MESHING = re.compile(r"Meshing (curve|surface) (\d+)\b")
-# the child's exit codes: 0 result written, 3 a Python exception written
-_EXIT_ERROR = 3
+_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+_RUNNING = set()                 # live children (subprocess.Popen), for kill_running()
+_RUNNING_LOCK = threading.Lock()
+_SPARE = []                      # at most one idle child (GUI): imports done, waiting for a task
 
 
 class GmshCrashed(TessellationError):
@@ -35,52 +42,23 @@ class GmshCrashed(TessellationError):
         self.entity = entity
 
 
+def python_executable():
+    """The interpreter to start the child with: this process's Python (FreeCAD's freecadcmd or
+    GUI is not one: then the matching pythonX.Y beside sys.base_prefix), or None."""
+    exe = sys.executable or ""
+    if os.path.basename(exe).startswith("python") and os.access(exe, os.X_OK):
+        return exe
+    for cand in ("python%d.%d" % sys.version_info[:2], "python%d" % sys.version_info[0]):
+        path = os.path.join(sys.base_prefix, "bin", cand)
+        if os.access(path, os.X_OK):
+            return path
+    return None
+
+
 def available():
-    """True where gmsh can be isolated in a child (POSIX fork) and IMOLD_GMSH_IN_PROCESS is
-    unset (set it to 1 to mesh in this process, e.g. under a debugger)."""
-    return hasattr(os, "fork") and not os.environ.get("IMOLD_GMSH_IN_PROCESS")
-
-
-def _die_with_parent():
-    """Linux: the child gets SIGKILL when the thread that forked it ends (the process exits
-    after an interrupt while gmsh still runs): no orphaned mesher."""
-    try:
-        import ctypes
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))   # PR_SET_PDEATHSIG
-    except Exception:
-        pass
-
-
-def _child(fn, workdir):
-    code = _EXIT_ERROR
-    try:
-        import faulthandler
-        faulthandler.disable()       # a crash here is the parent's to report, not a traceback
-        signal.signal(signal.SIGINT, signal.SIG_DFL)    # Ctrl-C ends the child at once
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        _die_with_parent()
-        log = os.open(os.path.join(workdir, LOG_NAME), os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
-                      0o600)
-        os.dup2(log, 1)
-        os.dup2(log, 2)
-        try:
-            payload, code = ("ok", fn()), 0
-        except BaseException as exc:
-            payload = ("error", isinstance(exc, TessellationError), " ".join(str(exc).split()))
-        with open(os.path.join(workdir, RESULT_NAME), "wb") as fh:
-            pickle.dump(payload, fh, protocol=4)
-    except BaseException:
-        code = _EXIT_ERROR + 1
-    finally:
-        os._exit(code)
-
-
-def _log_lines(workdir):
-    try:
-        with open(os.path.join(workdir, LOG_NAME), errors="replace") as fh:
-            return [" ".join(s.split()) for s in fh]
-    except OSError:
-        return []
+    """True where gmsh can run in a child process and IMOLD_GMSH_IN_PROCESS is unset (set it to
+    1 to mesh in this process, e.g. under a debugger)."""
+    return python_executable() is not None and not os.environ.get("IMOLD_GMSH_IN_PROCESS")
 
 
 def last_errors(lines, count=3):
@@ -99,60 +77,151 @@ def last_entity(lines):
     return None
 
 
-def run_isolated(fn, workdir, what="gmsh"):
-    """fn() run in a forked child; returns its (picklable) result.
+def kill_running():
+    """Stop every meshing child still running (the user cancelled, or this process exits) and
+    the spare; their callers raise TessellationError("... cancelled"). Returns how many
+    children were stopped."""
+    with _RUNNING_LOCK:
+        procs = list(_RUNNING)
+    spare = _drop_spare()
+    for proc in procs + spare:
+        proc.imold_killed = True
+        try:
+            proc.kill()
+        except OSError:
+            pass
+    for proc in spare:           # nobody else waits for a spare: reap it (no zombie)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            pass
+    return len(procs) + len(spare)
 
-    A Python exception in the child is raised here (a TessellationError as itself, anything
-    else as a TessellationError naming its type's message). A child that crashes (a signal, e.g.
-    SIGABRT from C++ terminate, or SIGSEGV) raises TessellationError with gmsh's last error
-    lines (GmshCrashed); SIGINT raises KeyboardInterrupt. Call it from a worker thread: the wait
-    blocks (the main thread keeps answering signals).
+
+atexit.register(kill_running)
+
+
+def _drop_spare():
+    with _RUNNING_LOCK:
+        spare = list(_SPARE)
+        del _SPARE[:]
+    return spare
+
+
+def _start_child(exe, paths):
+    boot = ("import sys; sys.path.insert(0, %r); from ImoldWorkbench.app.gmsh_child import "
+            "main; main(%r)" % (_ROOT, list(paths)))
+    proc = subprocess.Popen([exe, "-I", "-c", boot], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=_ROOT,
+                            close_fds=True)
+    proc.imold_killed = False
+    proc.imold_key = (exe, tuple(paths))
+    return proc
+
+
+def _take_child(exe, paths):
+    """The spare child if it is alive and was started the same way, else a new one."""
+    for proc in _drop_spare():
+        if proc.poll() is None and proc.imold_key == (exe, tuple(paths)):
+            return proc
+        proc.kill()
+        proc.wait()
+    return _start_child(exe, paths)
+
+
+def _keep_spare(exe, paths):
+    """In the GUI, start the next child now (the user recomputes again soon); a command-line
+    run meshes once, and a spare would only take CPU from the solve."""
+    try:
+        import FreeCAD
+        gui = bool(getattr(FreeCAD, "GuiUp", False))
+    except ImportError:
+        gui = False
+    if not gui or os.environ.get("IMOLD_GMSH_NO_SPARE"):
+        return
+    with _RUNNING_LOCK:
+        if _SPARE:
+            return
+    proc = _start_child(exe, paths)
+    with _RUNNING_LOCK:
+        _SPARE.append(proc)
+
+
+def _search_paths(modules):
+    """Folders holding ``modules`` as this process finds them, for the child's sys.path (it
+    appends them: its own installation comes first)."""
+    out = []
+    for name in modules:
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError):
+            spec = None
+        origin = getattr(spec, "origin", None)
+        if origin:
+            folder = os.path.dirname(origin)
+            if os.path.basename(origin) == "__init__.py":
+                folder = os.path.dirname(folder)
+            out.append(folder)
+    return out
+
+
+def run_task(module, function, kwargs, what="gmsh", paths=()):
+    """``module.function(**kwargs)`` in a child interpreter; it returns (arrays dict of numpy
+    arrays, meta dict of JSON values), returned here. ``paths``: more folders for the child's
+    sys.path (where ``module`` lives, if not in this repository).
+
+    A Python exception in the child is raised here as TessellationError (its message, or "what
+    failed: message" when it was not a gmsh/tessellation error). A child that crashes (a signal,
+    e.g. SIGABRT from C++ terminate, or SIGSEGV) raises GmshCrashed with gmsh's last error lines
+    and the entity it was meshing; SIGINT raises KeyboardInterrupt; a child stopped by
+    kill_running() raises TessellationError("... cancelled"). Blocks until the child ends (call
+    it from a worker thread where the caller must keep answering).
     """
+    import numpy as np
+    exe = python_executable()
+    if exe is None:
+        raise TessellationError("%s: no Python interpreter to run the meshing process" % what)
+    found = _search_paths(("gmsh", "numpy"))
+    spec = json.dumps({"module": module, "function": function, "kwargs": kwargs,
+                       "paths": list(paths)})
     sys.stdout.flush()
     sys.stderr.flush()
-    path = os.path.join(workdir, RESULT_NAME)
-    if os.path.exists(path):
-        os.unlink(path)           # a result is only ever this child's
-    with warnings.catch_warnings():
-        # Python >= 3.12 warns on fork in a threaded process (FreeCAD's GUI): the child runs only
-        # gmsh and numpy on memory no other thread of this process holds locks on, then _exit
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
-    if pid == 0:      # pragma: no cover (the child never returns)
-        _child(fn, workdir)
-    status = _wait(pid)
-    reason = None
-    if status is not None and os.WIFSIGNALED(status):
-        sig = os.WTERMSIG(status)
-        if sig == signal.SIGINT:
-            raise KeyboardInterrupt("SIGINT")
+    proc = _take_child(exe, found)
+    with _RUNNING_LOCK:
+        _RUNNING.add(proc)
+    try:
+        out, err = proc.communicate(spec.encode("utf-8"))
+    finally:
+        with _RUNNING_LOCK:
+            _RUNNING.discard(proc)
+        _keep_spare(exe, found)
+    lines = [" ".join(s.split()) for s in err.decode("utf-8", "replace").splitlines()]
+    code = proc.returncode
+    if proc.imold_killed:
+        raise TessellationError("%s: meshing cancelled" % what)
+    if code == -signal.SIGINT:
+        raise KeyboardInterrupt("SIGINT")
+    answer = None
+    if code == 0:
         try:
-            reason = signal.Signals(sig).name
-        except ValueError:
-            reason = "signal %d" % sig
-    else:
-        try:
-            with open(path, "rb") as fh:
-                payload = pickle.load(fh)
-        except (OSError, EOFError, pickle.UnpicklingError):
-            # e.g. FreeCAD's SIGSEGV handler, which ends the process with status 1
-            reason = "exit status %s, no result" % (
-                os.WEXITSTATUS(status) if status is not None else "unknown")
-    if reason is not None:
-        lines = _log_lines(workdir)
+            with np.load(io.BytesIO(out), allow_pickle=False) as z:
+                meta = json.loads(bytes(z["__meta__"]).decode("utf-8"))
+                answer = ({k: z[k] for k in z.files if k != "__meta__"}, meta)
+        except (OSError, ValueError, KeyError):
+            answer = None
+    if answer is None:
+        if code is not None and code < 0:
+            try:
+                reason = signal.Signals(-code).name
+            except ValueError:
+                reason = "signal %d" % -code
+        else:    # e.g. FreeCAD's SIGSEGV handler, which ends a process with status 1
+            reason = "exit status %s, no result" % code
         errors = last_errors(lines)
         raise GmshCrashed("%s crashed (%s) meshing the formed shell%s" % (
             what, reason, ": " + "; ".join(errors) if errors else ""), last_entity(lines))
-    if payload[0] == "ok":
-        return payload[1]
-    _, is_tess, message = payload
-    raise TessellationError(message if is_tess else "%s failed: %s" % (what, message))
-
-
-def _wait(pid):
-    """Blocking waitpid(pid) (retried on EINTR; the GIL is released meanwhile); the status, or
-    None when the child was reaped elsewhere (SIGCHLD ignored)."""
-    try:
-        return os.waitpid(pid, 0)[1]
-    except ChildProcessError:
-        return None
+    arrays, meta = answer
+    if "error" in meta:
+        raise TessellationError(meta["error"] if meta.get("tessellation")
+                                else "%s failed: %s" % (what, meta["error"]))
+    return arrays, meta

@@ -1,0 +1,191 @@
+"""One gmsh session on a shell in a .brep file: options, the adaptive size field, raw nodes and
+triangles out. numpy and gmsh only (no FreeCAD), so that it also runs in the meshing child
+process (app.gmsh_child) that app.gmsh_process starts; app.gmsh_mesher welds and checks what it
+returns."""
+
+import math
+import time
+
+import numpy as np
+
+
+class GmshSessionError(Exception):
+    """gmsh could not mesh the shell (a message for the user; app.gmsh_mesher raises it as a
+    TessellationError)."""
+
+
+def gmsh_running(gmsh):
+    try:
+        return len(gmsh.model.list()) > 0
+    except Exception:
+        return False
+
+
+# Uniform edge length h everywhere: no curvature or point sizing (a .brep carries no sizes).
+_GMSH_OPTIONS = (("General.Terminal", 0), ("Mesh.MeshSizeFromCurvature", 0),
+                 ("Mesh.MeshSizeExtendFromBoundary", 1), ("Mesh.MeshSizeFromPoints", 0),
+                 ("Mesh.ElementOrder", 1), ("Mesh.RecombineAll", 0))
+
+# Adaptive sizing (mesh_shell(adaptive=True)): the size is h within ADAPTIVE_BAND * h of a
+# feature curve (a curve of a curved face, or a crease between planar faces turning more than
+# ADAPTIVE_CREASE_DEG), grows by ADAPTIVE_GRADATION mm per mm of distance beyond, and is at most
+# ADAPTIVE_MAX_FACTOR * h; on a curved face it is also at most its radius of curvature times
+# 2 pi / ADAPTIVE_PER_2PI (gmsh's curvature sizing). Measured in bench/RESULTS_molds.md.
+ADAPTIVE_MAX_FACTOR = 4.0
+ADAPTIVE_GRADATION = 0.25
+ADAPTIVE_BAND = 1.0
+ADAPTIVE_PER_2PI = 48
+ADAPTIVE_CREASE_DEG = 5.0
+
+
+def adaptive_field(gmsh, h):
+    """Background size field of the adaptive mesh (see ADAPTIVE_*) in the current model.
+
+    Returns (number of feature curves, coarsest size). Distances are to points sampled every
+    h/2 along the feature curves (curves of similar sample count share one Distance field).
+    """
+    hmax = ADAPTIVE_MAX_FACTOR * h
+    plane = {}
+    for _, s in gmsh.model.getEntities(2):
+        if gmsh.model.getType(2, s) == "Plane":
+            plane[s] = np.asarray(gmsh.model.getNormal(s, [0.0, 0.0]), dtype=float)
+    cos_crease = math.cos(math.radians(ADAPTIVE_CREASE_DEG))
+    groups = {}
+    for _, c in gmsh.model.getEntities(1):
+        up = [int(s) for s in gmsh.model.getAdjacencies(1, c)[0]]
+        if not up:
+            continue
+        flat = [s for s in up if s in plane]
+        if len(flat) == len(up) and (len(up) < 2 or all(
+                abs(float(plane[up[0]] @ plane[s])) >= cos_crease for s in up[1:])):
+            continue        # a free edge of a plane, or planes meeting (nearly) flush
+        length = float(gmsh.model.occ.getMass(1, c))
+        n = max(8, int(2 ** math.ceil(math.log2(max(1.0, 2.0 * length / h)))))
+        groups.setdefault(min(n, 4096), []).append(c)
+    features = sum(len(g) for g in groups.values())
+    if not features:
+        return 0, hmax
+    field = gmsh.model.mesh.field
+    dist = []
+    for n, curves in sorted(groups.items()):
+        f = field.add("Distance")
+        field.setNumbers(f, "CurvesList", curves)
+        field.setNumber(f, "NumPointsPerCurve", n)
+        dist.append(f)
+    if len(dist) > 1:
+        f = field.add("Min")
+        field.setNumbers(f, "FieldsList", dist)
+        dist = [f]
+    t = field.add("Threshold")
+    field.setNumber(t, "InField", dist[0])
+    field.setNumber(t, "SizeMin", h)
+    field.setNumber(t, "SizeMax", hmax)
+    field.setNumber(t, "DistMin", ADAPTIVE_BAND * h)
+    field.setNumber(t, "DistMax", ADAPTIVE_BAND * h + (hmax - h) / ADAPTIVE_GRADATION)
+    field.setAsBackgroundMesh(t)
+    return features, hmax
+
+
+def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=None,
+              terminal=False):
+    """One gmsh session: the shell in (a .brep file at ``path``), raw nodes and triangles out.
+
+    Returns (node tags (k,), coords (k,3), triangles (m,3) of node tags, gmsh surface tag per
+    triangle (m,), warnings). Starts and finalises its own session, or, if the caller has one
+    running, works in a model of its own and restores the caller's model and options.
+    ``terminal``: gmsh also prints its messages (to a child's log, app.gmsh_process).
+    """
+    shared = gmsh_running(gmsh)
+    saved, prev_model, warnings = {}, None, []
+    if shared:
+        prev_model = gmsh.model.getCurrent()
+    else:
+        try:
+            # gmsh >= 4.11 (Debian 13) installs a SIGINT handler unless told not to, which
+            # Python refuses outside the main thread (the mesh runs in a worker thread)
+            gmsh.initialize(readConfigFiles=False, interruptible=False)
+        except TypeError:               # gmsh 4.8 (Debian 12) has no such argument
+            gmsh.initialize(readConfigFiles=False)
+    try:
+        hmax = ADAPTIVE_MAX_FACTOR * h if adaptive else h
+        options = _GMSH_OPTIONS + (("Mesh.Algorithm", algorithm), ("Mesh.MeshSizeMin", h),
+                                   ("Mesh.MeshSizeMax", hmax))
+        if adaptive:
+            # the field alone: sizes extended from the (fine) boundary would undo the grading
+            options += (("Mesh.MeshSizeFromCurvature", ADAPTIVE_PER_2PI),
+                        ("Mesh.MeshSizeExtendFromBoundary", 0))
+        if threads:
+            options += (("General.NumThreads", threads), ("Mesh.MaxNumThreads2D", threads))
+        if terminal:
+            options += (("General.Terminal", 1),)
+        for name, value in options:
+            if shared and name not in saved:
+                saved[name] = gmsh.option.getNumber(name)
+            gmsh.option.setNumber(name, value)
+        if not shared:  # the logger is global: leave a caller's alone
+            gmsh.logger.start()
+        gmsh.model.add("imold_formed_shell")
+        gmsh.model.occ.importShapes(path)
+        gmsh.model.occ.synchronize()
+        if adaptive:
+            t = time.perf_counter()
+            features, _ = adaptive_field(gmsh, h)
+            if info is not None:
+                info.update(feature_curves=features, max_mesh_size=hmax,
+                            size_field_seconds=time.perf_counter() - t)
+        gmsh.model.mesh.generate(2)
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        tris, ents = [], []
+        for dim, tag in gmsh.model.getEntities(2):
+            types, _, nodes = gmsh.model.mesh.getElements(dim, tag)
+            for t, nd in zip(types, nodes):
+                if t != 2:
+                    raise GmshSessionError(f"gmsh produced non-triangle surface elements "
+                                            f"(type {int(t)}) on surface {tag}")
+                tris.append(np.asarray(nd, dtype=np.int64).reshape(-1, 3))
+                ents.append(np.full(len(tris[-1]), tag, dtype=np.int64))
+        if not shared:
+            warnings = [m for m in gmsh.logger.get() if m.startswith(("Warning", "Error"))]
+    except GmshSessionError:
+        raise
+    except Exception as exc:
+        raise GmshSessionError(f"gmsh failed to mesh the formed shell at mesh size {h:g} mm: "
+                                f"{exc}")
+    finally:
+        if shared:
+            try:
+                gmsh.model.remove()
+                if prev_model is not None:
+                    gmsh.model.setCurrent(prev_model)
+                for name, value in saved.items():
+                    gmsh.option.setNumber(name, value)
+            except Exception:
+                pass
+        else:
+            try:
+                gmsh.logger.stop()
+            except Exception:
+                pass
+            try:
+                gmsh.finalize()
+            except ValueError:  # its SIGINT reset fails outside the main thread; harmless
+                if main:
+                    raise
+    if not tris or not sum(len(t) for t in tris):
+        raise GmshSessionError(f"gmsh produced no triangles at mesh size {h:g} mm "
+                                f"({'; '.join(warnings[:3])})")
+    return (np.asarray(tags, dtype=np.int64), np.asarray(coords, dtype=float).reshape(-1, 3),
+            np.concatenate(tris), np.concatenate(ents), warnings)
+
+
+def mesh_task(path, h, algorithm, adaptive, threads):
+    """The meshing child's task (app.gmsh_child): run_gmsh on the .brep at ``path`` with gmsh's
+    messages on this process's terminal (the parent reads them after a crash). Returns (arrays
+    {tags, coords, tris, ents}, meta {warnings, info, gmsh_version})."""
+    import gmsh
+    info = {}
+    tags, coords, tris, ents, warnings = run_gmsh(gmsh, path, float(h), True, int(algorithm),
+                                                  bool(adaptive), threads, info, terminal=True)
+    return ({"tags": tags, "coords": coords, "tris": tris, "ents": ents},
+            {"warnings": warnings, "info": info,
+             "gmsh_version": getattr(gmsh, "__version__", "?")})
