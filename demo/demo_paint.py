@@ -130,8 +130,18 @@ def render(view, path, orient=None, fit=True, zoom_out=1.25):
         if hasattr(cam, "height"):
             cam.height.setValue(cam.height.getValue() * zoom_out)
     fcgui_inside.pump(0.5)
+    _drop_view_color_bar(view)
     view.saveImage(path, W, H, "White")
     return path
+
+
+def _drop_view_color_bar(view):
+    """The demo's pictures carry their own annotated colour bars: leave the workbench's
+    on-screen bar (gui/color_bar.py) out of the saved image."""
+    from ImoldWorkbench.gui.color_bar import ColorBarNode
+    node = ColorBarNode.of_view(view, create=False)
+    if node is not None:
+        node.remove_from(view)
 
 
 def fit_to(view, objs):
