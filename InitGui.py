@@ -55,6 +55,14 @@ else:
     except Exception as _imold_exc:
         FreeCAD.Console.PrintError("iMold: preference page not registered: %s\n" % _imold_exc)
 
+    # A forming setup's recompute shows its stages, keeps the window painting and answers Esc,
+    # also before the workbench is first activated (modules are preloaded only on activation).
+    try:
+        from ImoldWorkbench.gui import recompute_feedback as _imold_recompute_feedback
+        _imold_recompute_feedback.install(preload=False)
+    except Exception as _imold_exc:
+        FreeCAD.Console.PrintError("iMold: recompute feedback not installed: %s\n" % _imold_exc)
+
     class ImoldWorkbench(FreeCADGui.Workbench):
         """iMold: in-mold electronics (forming map between the formed part and the flat substrate)."""
 

@@ -185,6 +185,9 @@ def refresh_coloring(obj):
     vobj = getattr(obj, "ViewObject", None)
     if vobj is None or "Coloring" not in vobj.PropertiesList:
         return
+    # FreeCAD 1.0's default view material washes colour maps out (app/matte_material.py)
+    from ImoldWorkbench.app import matte_material
+    matte_material.make_matte(vobj)
     vobj.Coloring = False
     vobj.Coloring = True
 

@@ -26,6 +26,7 @@ from typing import Optional
 
 import numpy as np
 
+from ImoldWorkbench.app import progress
 from ImoldWorkbench.app.formed_shell import BOUNDARY_MODES, build_formed_shell
 from ImoldWorkbench.app.gmsh_process import GmshCrashed
 from ImoldWorkbench.app.gmsh_mesher import MAX_TRIANGLES, mesh_shell
@@ -152,8 +153,11 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
     base = find_base_face(shape, d) if base_face is None else base_face
     base, _ = check_base_index(shape, base, d)
     clock.lap("base")
+    # the pre-mesh OCCT steps run on this thread: let the GUI paint and see Esc between them
+    progress.waiting("undercuts")
     undercuts = detect_undercuts(shape, d, base, tol_deg=undercut_tol_deg)
     clock.lap("undercuts")
+    progress.waiting("undercuts")
     if undercuts and not allow_undercuts:
         u = undercuts[0]
         x, y, z = u["point"]
@@ -166,8 +170,10 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
     if boundary == "clamped":
         frame = sheet_frame(shape, base, d, margin=margin, sheet=sheet)
     clock.lap("frame")
+    progress.waiting("undercuts")
     shell = build_formed_shell(shape, d, base, frame=frame, boundary=boundary)
     clock.lap("shell")
+    progress.waiting("undercuts")
     try:
         V, F, stats = mesh_shell(shell, mesh_size, draw_direction=d, adaptive=adaptive,
                                  threads=threads)

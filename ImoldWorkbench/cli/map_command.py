@@ -22,20 +22,22 @@ def add_parser(subparsers):
     p.add_argument("mold", help="mold solid: STEP (.step/.stp), IGES or BREP file")
     p.add_argument("--out", required=True, help="output FreeCAD document (.FCStd)")
     p.add_argument("--alpha", type=number, default=PreferenceDefault("alpha"),
-                   help="material parameter in [0, 1] (0 = ARAP, 1 = conformal; default "
-                        "0.2143 = PETG)")
+                   help="material parameter in [0, 1] (0 = ARAP, 1 = conformal; default: the "
+                        "alpha of the iMold preference DefaultMaterial [PETG, 0.2143]; when "
+                        "given, the setup's Material is Custom)")
     p.add_argument("--mesh-size", type=number, default=PreferenceDefault("mesh_size"),
-                   help="target edge length, mm")
+                   help="target edge length, mm (default: the iMold preference MeshSize [2])")
     p.add_argument("--boundary", choices=["clamped", "free"], default="clamped")
     frame = p.add_mutually_exclusive_group()
     frame.add_argument("--margin", type=number, default=PreferenceDefault("margin"),
-                       help="clamp frame margin around the footprint, mm (> 0; default 20; "
-                            "--boundary clamped only)")
+                       help="clamp frame margin around the footprint, mm (> 0; default: the "
+                            "iMold preference Margin [20]; --boundary clamped only)")
     frame.add_argument("--sheet", type=parse_sheet, default=None, metavar="WxH",
                        help="sheet size in mm centred on the footprint, e.g. 240x200 "
                             "(--boundary clamped only)")
     p.add_argument("--thickness", type=number, default=PreferenceDefault("thickness"),
-                   help="sheet thickness, mm")
+                   help="sheet thickness, mm (default: the thickness of the iMold preference "
+                        "DefaultMaterial's record [0.75 when it records none])")
     p.add_argument("--draw-direction", type=number, nargs=3, default=None,
                    metavar=("X", "Y", "Z"),
                    help="draw (forming) direction (default 0 0 1, or with --base-face the "
@@ -46,8 +48,9 @@ def add_parser(subparsers):
     p.add_argument("--allow-undercuts", action="store_true",
                    help="map even if the mold has undercuts")
     p.add_argument("--uniform-mesh", action="store_true", default=PreferenceFlag("adaptive"),
-                   help="uniform edge length --mesh-size everywhere (default: adaptive, "
-                        "--mesh-size is the finest size, up to 4x it on flat regions)")
+                   help="uniform edge length --mesh-size everywhere (default: the iMold "
+                        "preference AdaptiveMesh [on]: adaptive, --mesh-size is the finest "
+                        "size, up to 4x it on flat regions)")
     p.add_argument("--max-iterations", type=int, default=1000)
     p.add_argument("--tolerance", type=number, default=1e-8)
     p.add_argument("--json", default=None, help="also write a JSON summary here")
@@ -76,6 +79,16 @@ def _check_args(args):
                   stdout_ok=("--json",))
     check_freecad_path("mold", args.mold)
     check_freecad_path("--out", args.out, output=True)
+
+
+def _material(args):
+    """{"material": the default material's name} when --alpha was not given (its alpha is the
+    default --alpha); an explicit --alpha is a custom material: {} (Material becomes Custom,
+    unless the value is PETG's own alpha)."""
+    if not getattr(args.alpha, "from_preference", False):
+        return {}
+    from ImoldWorkbench.app import preferences
+    return {"material": preferences.stored_or_builtin("DefaultMaterial")}
 
 
 def run_map(args):
@@ -118,7 +131,7 @@ def run_map(args):
         mold.Label = utf8_text(os.path.splitext(os.path.basename(args.mold))[0])
         mold.Shape = solid
         try:
-            setup = make_forming_setup(doc, mold, **props)
+            setup = make_forming_setup(doc, mold, **_material(args), **props)
         except (TypeError, ValueError) as exc:
             raise InputError(one_line(exc))
         t_recompute = time.perf_counter()

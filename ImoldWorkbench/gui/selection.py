@@ -103,8 +103,10 @@ def object_error(obj):
                 msg = str(getattr(obj, prop))
                 if msg:
                     break
-        if msg.lower().startswith("failed:"):
-            msg = msg[len("failed:"):].strip()
+        for prefix in ("failed:", "error:", "cancelled:"):
+            if msg.lower().startswith(prefix):
+                msg = msg[len(prefix):].strip()
+                break
         return msg or "state %s" % ", ".join(state)
     return None
 

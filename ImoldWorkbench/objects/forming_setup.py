@@ -290,7 +290,13 @@ class FormingSetup(ProxyBase):
         stored = solved if kind == sr.RESULTS else FormingMap.from_arrays(
             v32, f32, uv32, validate=False, alpha=params["Alpha"], boundary=params["Boundary"],
             energy=solved.energy, iterations=solved.iterations, converged=solved.converged,
-            draw_direction=params["DrawDirection"])
+            draw_direction=params["DrawDirection"],
+            # the solve's gradient operator is valid for these points when they are identical
+            # (solved on the stored float32 points): building it again cost 0.022-0.024 s at
+            # 95k triangles
+            **({"_G": solved._G, "_areas": solved._areas}
+               if getattr(solved, "_G", None) is not None
+               and np.array_equal(v32, solved.vertices) else {}))
         self._tick()
         areal = np.asarray(stored.areal_stretch(), dtype=float)
         stretches = np.asarray(stored.stretches(), dtype=float)

@@ -94,7 +94,8 @@ RESULTS = [
      "triangle (mm)"),
     ("App::PropertyString", "SolveStamp", "Identifies the stored solution (changes on every solve)"),
     ("App::PropertyString", "RecomputeKind", "What the last recompute did: full (tessellated and "
-     "solved), re-solve (solved again on the saved mesh) or results (the saved map kept)"),
+     "solved), re-solve (solved again on the saved mesh), results (the saved map kept) or cached "
+     "(a mesh of this session restored, not re-meshed)"),
     ("App::PropertyString", "MeshKey", "Digest of what the saved mesh depends on (mold geometry, "
      "mesh and frame parameters)"),
     ("App::PropertyString", "SolveKey", "Digest of what the saved map depends on (MeshKey, Alpha, "

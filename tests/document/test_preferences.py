@@ -244,6 +244,46 @@ def test_map_alpha_and_thickness_follow_the_default_material(cli_case):
     assert "unknown material 'PC-cli'" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
+def _saved_enum(path, obj, prop):
+    """The chosen value of an enumeration property as written in an FCStd's Document.xml."""
+    with zipfile.ZipFile(path) as z:
+        xml = z.read("Document.xml").decode("utf-8")
+    start = xml.index('<Object name="%s"' % obj, xml.index("<ObjectData"))
+    block = xml[start:xml.index("</Object>", start)]
+    m = re.search(r'<Property name="%s" type="App::PropertyEnumeration"[^>]*>(.*?)</Property>'
+                  % prop, block, re.S)
+    index = int(re.search(r'<Integer value="(-?\d+)"', m.group(1)).group(1))
+    names = re.findall(r'<Enum value="([^"]*)"', m.group(1))
+    return names[index]
+
+
+def test_map_setup_carries_the_default_material_name(cli_case):
+    step, env = cli_case
+    r = _venv_map(step, env, [], "material_builtin")
+    assert r.returncode == 0, r.stderr
+    out = os.path.join(OUT, "material_builtin.FCStd")
+    assert _saved_enum(out, "FormingSetup", "Material") == "PETG"      # built-in default
+    assert _saved_float(out, "FormingSetup", "Alpha")[1] == 0.2143
+    cfg = os.path.join(OUT, "material_name_config")
+    _user_cfg(cfg, strings=[("DefaultMaterial", "PC-name")])
+    mats = os.path.join(OUT, "materials_name.json")
+    with open(mats, "w") as fh:
+        json.dump({"materials": [{"name": "PC-name", "alpha": 0.37, "thickness_mm": 1.25}]}, fh)
+    env = dict(env, XDG_CONFIG_HOME=cfg, IMOLD_MATERIALS_FILE=mats)
+    r = _venv_map(step, env, ["--mesh-size", "6"], "material_name")
+    assert r.returncode == 0, r.stderr
+    out = os.path.join(OUT, "material_name.FCStd")
+    assert _saved_enum(out, "FormingSetup", "Material") == "PC-name"
+    assert _saved_float(out, "FormingSetup", "Alpha")[1] == 0.37
+    # an explicit --alpha is a custom material, and its value is kept
+    r = _venv_map(step, env, ["--mesh-size", "6", "--alpha", "0.3"], "material_custom")
+    assert r.returncode == 0, r.stderr
+    out = os.path.join(OUT, "material_custom.FCStd")
+    assert _saved_enum(out, "FormingSetup", "Material") == "Custom"
+    assert _saved_float(out, "FormingSetup", "Alpha")[1] == 0.3
+    assert json.loads(r.stdout)["parameters"]["Alpha"] == 0.3
+
+
 def test_map_bad_preference_exit_2_one_line(cli_case):
     step, env = cli_case
     cfg = os.path.join(OUT, "bad_config")
