@@ -56,4 +56,6 @@ def setup_workbench(workbench):
         workbench.appendToolbar(title, names)
         menu += ["Separator"] + names
     workbench.appendMenu("iMold", menu)
+    from ImoldWorkbench.gui import tree_refresh
+    tree_refresh.install()      # setups regroup their children after Undo / Redo
     FreeCAD.Console.PrintLog("iMold workbench initialised\n")

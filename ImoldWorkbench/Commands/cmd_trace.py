@@ -11,7 +11,8 @@ import FreeCADGui
 
 from ImoldWorkbench.app.resources import icon_path
 from ImoldWorkbench.gui.command_registry import add_commands
-from ImoldWorkbench.gui.doc_commands import console_value, run_in_transaction, run_lines
+from ImoldWorkbench.gui.doc_commands import (console_value, refresh_setup_items,
+                                             run_in_transaction, run_lines)
 from ImoldWorkbench.gui.messages import message, status
 from ImoldWorkbench.gui.selection import is_forming_setup, setup_for
 
@@ -159,6 +160,7 @@ class CheckDesign:
             message("Check design failed: %s" % exc)
             return
         from ImoldWorkbench.objects.design_check import summary_text
+        refresh_setup_items(FreeCAD.ActiveDocument)     # the first check adds the report objects
         rep = console_value("_report")
         if rep is None:
             return

@@ -63,11 +63,20 @@ def values_from_stretches(st, field, sheet_thickness=1.0):
     raise ValueError("unknown colour field %r (known: %s)" % (field, ", ".join(FIELDS)))
 
 
-def auto_range(values, field):
+def auto_range(values, field, ignore=None):
     """(lo, hi) of the colours by default: the data range; a stretch range starts at 1 at most
     (the unstretched sheet is the low end, as the setup's own colouring), a thickness range
-    ends at the sheet's at least. hi > lo always."""
+    ends at the sheet's at least. hi > lo always. ``ignore``: indices into values (the setup's
+    UnreliableFacets) left out of the range while others remain: a sliver below the mesh
+    resolution can stretch 20x and would paint the whole part the bottom colour; it shows
+    the end colour instead."""
     v = np.asarray(values, dtype=float)
+    if ignore is not None and len(ignore) and len(v):
+        keep = np.ones(len(v), dtype=bool)
+        idx = np.asarray(ignore, dtype=np.int64)
+        keep[idx[(idx >= 0) & (idx < len(v))]] = False
+        if keep.any():
+            v = v[keep]
     v = v[np.isfinite(v)]
     lo, hi = (float(v.min()), float(v.max())) if len(v) else (0.0, 1.0)
     if field in ("Areal stretch", "Max principal stretch"):

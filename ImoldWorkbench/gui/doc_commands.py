@@ -21,8 +21,27 @@ def run_in_transaction(doc, title, lines, check=None):
             check()
     except Exception:
         doc.abortTransaction()
+        refresh_setup_items(doc)
         raise
     doc.commitTransaction()
+    refresh_setup_items(doc)
+
+
+def refresh_setup_items(doc):
+    """Make the tree ask every forming setup of doc for its children again. A setup claims the
+    sketches, traces, components... that link to it, but FreeCAD's tree re-asks an item only
+    when that object changes, so a new child would stay at the top level until the file is
+    reopened. touch() is such a change; purgeTouched() takes back the "needs recompute" mark
+    it sets, unless the setup needed a recompute already."""
+    from ImoldWorkbench.objects import object_types
+    if doc is None:
+        return
+    for obj in doc.Objects:
+        if object_types.is_of_type(obj, object_types.FORMING_SETUP):
+            was_touched = "Touched" in obj.State
+            obj.touch()
+            if not was_touched:
+                obj.purgeTouched()
 
 
 def run_or_report(doc, title, lines, check=None):

@@ -267,6 +267,10 @@ class Trace(ProxyBase):
                 self.last_error = exc
                 raise
             self.last_error = None
+            if getattr(self, "_said", None) is not None and FreeCAD.GuiUp:
+                # replaces the old error in the status bar, as a setup's recovery does
+                FreeCAD.Console.PrintMessage("iMold: trace '%s' is OK again: %s\n"
+                                             % (obj.Label, out["status"]))
             self._said = None
             self.last_result = out
             self.write(obj, out)

@@ -48,6 +48,12 @@ def _value(obj, name):
     return float(v.Value) if hasattr(v, "Value") else v
 
 
+def _is_cancel(exc):
+    """True for the user stopping a recompute: Esc (SolveCancelled) or Ctrl-C."""
+    from ImoldWorkbench.Solver import SolveCancelled
+    return isinstance(exc, (SolveCancelled, KeyboardInterrupt))
+
+
 def _short(message, name):
     """A check's message as shown under its own field: 'FormingSetup property Margin = 0.0
     must be > 0 ...' -> 'Margin must be > 0 ...' (the value is in the field above)."""
@@ -442,8 +448,12 @@ class FormingSetupTaskPanel:
                 state = list(obj.State)
                 if "Invalid" in state or "Error" in state:
                     err = getattr(obj.Proxy, "last_error", None)
+                    if _is_cancel(err):
+                        raise err
                     raise RuntimeError(str(err) if err else obj.getStatusString())
-            except Exception as exc:
+            except BaseException as exc:
+                if not isinstance(exc, Exception) and not _is_cancel(exc):
+                    raise
                 doc.abortTransaction()
                 # The old values are back; recompute so the setup is up to date with them again
                 # (its previous meshes were kept, a failed recompute never overwrites them).
@@ -451,6 +461,12 @@ class FormingSetupTaskPanel:
                     doc.recompute()
                 except Exception:
                     pass
+                if _is_cancel(exc):
+                    # the user's own Esc is no failure: no error box, the panel keeps the values
+                    status("iMold: recompute of '%s' cancelled (Esc): the previous values and "
+                           "results are kept; OK applies the panel's values again" % obj.Label,
+                           log=True)
+                    return False
                 return self._fail("Editing '%s' failed, the previous values are restored: %s"
                                   % (obj.Label, " ".join(str(exc).split())))
             doc.commitTransaction()

@@ -73,7 +73,8 @@ class SetupColors:
         if self._values is None or self._values[0] != key:
             fmap = get_forming_map(setup)
             v = color_fields.field_values(fmap, field, float(setup.SheetThickness))
-            self._values = (key, v, color_fields.auto_range(v, field))
+            ignore = list(getattr(setup, "UnreliableFacets", []) or [])
+            self._values = (key, v, color_fields.auto_range(v, field, ignore))
         return self._values[1], self._values[2]
 
     def state(self, setup):

@@ -11,8 +11,10 @@ sketches.
 One setup's results per mold are shown: two setups on one mold would draw two formed meshes on
 the same mold faces (z-fighting) and two sheets on the same spot beside it, and an offset copy
 would no longer lie on the mold. So showing a setup (Space, or a recompute of it) hides the
-results of the other setups on that mold, as showing an FEM result hides the others; hiding a
-setup hides its two result meshes.
+results of the other setups on that mold and what is drawn on them (traces, hot spots,
+sketches, components, nets, print layers), as showing an FEM result hides the others; showing
+it again brings back its traces, components and nets; hiding a setup hides its two result
+meshes.
 
 No Qt at module level (make_forming_setup imports it under FreeCAD.GuiUp).
 """
@@ -25,6 +27,7 @@ from ImoldWorkbench.viewproviders.view_base import EditsWithPanel, ViewProviderB
 
 _LINKED_KINDS = (object_types.TRACE, object_types.COMPONENT, object_types.NET,
                  object_types.PRINT_LAYER, object_types.SAFE_ZONE_OVERLAY)
+_SHOWN_WITH_SETUP = (object_types.TRACE, object_types.COMPONENT, object_types.NET)
 
 
 def _ask_delete_dependents(setup, traces, sketches, parts=(), nets=()):
@@ -87,8 +90,12 @@ def setups_on_mold(setup):
             and getattr(o, "Mold", None) is not None and o.Mold == setup.Mold]
 
 
-def show_results(setup, visible=True):
-    """Show (or hide) setup's result meshes; showing hides the other setups' on its mold."""
+def show_results(setup, visible=True, children=False):
+    """Show (or hide) setup's result meshes; showing hides the other setups' on its mold with
+    what is drawn on them (traces and their hot spots, sketches, components, nets, print
+    layers), or it would lie on the shown setup's part. ``children`` (the user showing the
+    setup, not a recompute of it): its own traces, components and nets come back too. Hiding a
+    setup hides its meshes only: its traces and their strain bar stay."""
     if visible:
         for other in setups_on_mold(setup):
             vo = getattr(other, "ViewObject", None)
@@ -97,9 +104,29 @@ def show_results(setup, visible=True):
             for m in (other.FormedMesh, other.SubstrateMesh):
                 if m is not None and m.ViewObject is not None:
                     m.ViewObject.Visibility = False
+            _show_drawn_children(other, False)
     for m in (setup.FormedMesh, setup.SubstrateMesh):
         if m is not None and getattr(m, "ViewObject", None) is not None:
             m.ViewObject.Visibility = visible
+    if children and visible:
+        _show_drawn_children(setup, True)
+
+
+def _show_drawn_children(setup, visible):
+    """Hide every object drawn on setup's results (see _LINKED_KINDS) with the hot-spot
+    markers of its traces and its substrate sketches; showing brings back the traces,
+    components and nets only (a sketch, print layer or safe-zone overlay is shown on demand)."""
+    kinds = _LINKED_KINDS if not visible else _SHOWN_WITH_SETUP
+    for o in setup.InList:
+        sketch = not visible and getattr(o, "ImoldSetup", None) == setup and \
+            o.isDerivedFrom("Sketcher::SketchObject")      # drawn on the other setup's sheet
+        if not sketch and (object_types.type_of(o) not in kinds
+                           or getattr(o, "Setup", None) != setup):
+            continue
+        for x in (o, getattr(o, "HotSpotMarkers", None)):
+            vo = getattr(x, "ViewObject", None) if x is not None else None
+            if vo is not None and bool(vo.Visibility) != visible:
+                vo.Visibility = visible
 
 
 def _restoring(obj):
@@ -201,7 +228,7 @@ class ViewProviderFormingSetup(EditsWithPanel, ViewProviderBase):
             self._colors().apply(obj)
             result_bars.schedule(obj.Document)
         elif prop == "Visibility":
-            show_results(obj, bool(vobj.Visibility))
+            show_results(obj, bool(vobj.Visibility), children=True)
             result_bars.schedule(obj.Document)
 
     def results_updated(self, obj):
