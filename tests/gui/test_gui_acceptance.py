@@ -17,10 +17,27 @@ from gui_probe import REPO, run_probe
 STEP = os.path.join(REPO, "bench", "out", "molds", "boss_box.step")
 
 
+def _build_step():
+    """Build the boss_box mold with cadquery (bench/molds.py in the venv, ~10 s); skipped only
+    where that cannot run (an interpreter without cadquery, e.g. the FreeCAD 1.0 root before
+    the host built the file)."""
+    import subprocess
+    import sys
+    venv_python = os.path.join(REPO, ".venv", "bin", "python")
+    if not os.access(venv_python, os.X_OK):
+        pytest.skip("no %s and no venv to build it with bench/molds.py" % STEP)
+    probe = subprocess.run([venv_python, "-c", "import cadquery"], capture_output=True)
+    if probe.returncode != 0:
+        pytest.skip("no %s and no cadquery to build it (bench/molds.py)" % STEP)
+    sys.path.insert(0, os.path.join(REPO, "bench"))
+    from mold_steps import ensure_step
+    assert ensure_step("boss_box") == STEP and os.path.isfile(STEP)
+
+
 @pytest.fixture(scope="module")
 def gui(request):
     if not os.path.isfile(STEP):
-        pytest.skip("no %s: run `.venv/bin/python bench/molds.py` first" % STEP)
+        _build_step()
     return run_probe(request, "acceptance", [
         "acceptance_panel_margin0", "acceptance_panel_esc", "acceptance_deleted_edge",
         "acceptance_second_setup", "acceptance_reopened"])

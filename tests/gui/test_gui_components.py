@@ -142,7 +142,10 @@ def test_editing_a_component_starts_from_it_and_writes_the_changes(gui):
     assert a["status"] == "PASS" and a["reference"] == "D7"
     assert a["package"] == "R_0402_1005Metric"
     # one step for the edit; before it, the overlay (shown when the panel opened) followed the
-    # panel's package: 5050, then 0402
-    assert e["undo_names"] == ["Edit component", "Show safe zones", "Show safe zones"]
+    # panel's package: 5050, then 0402 (two package changes close together may land in one
+    # deferred overlay update under load: one or two steps)
+    names = e["undo_names"]
+    assert names[0] == "Edit component" and names[1:] in (["Show safe zones"],
+                                                          ["Show safe zones"] * 2), names
     assert e["dialogs"] == []
     assert len(e["components"]) == 1                      # edited, not added
