@@ -117,8 +117,8 @@ def type_into(panel, name, text):
 
 def press(button_role):
     """Press OK or Cancel of the task dialog as the user does (the dialog's own buttons)."""
-    tv = FreeCADGui.getMainWindow().findChild(QtGui.QDockWidget, "Combo View")
-    boxes = tv.findChildren(QtGui.QDialogButtonBox) if tv else []
+    # 0.20 shows the task dialog in the Combo View, 1.0 in a dock of its own ("Tasks")
+    boxes = FreeCADGui.getMainWindow().findChildren(QtGui.QDialogButtonBox)
     for box in boxes:
         b = box.button(button_role)
         if b is not None and b.isVisible():
