@@ -13,29 +13,19 @@ import math
 
 import numpy as np
 
+from ImoldWorkbench.app import color_maps
+from ImoldWorkbench.app.color_maps import STOPS
+
 FIELDS = ["Areal stretch", "Max principal stretch", "Thickness ratio", "Thickness",
           "Max strain"]
 DEFAULT_FIELD = FIELDS[0]
 UNITS = {"Areal stretch": "part / sheet", "Max principal stretch": "ratio",
          "Thickness ratio": "formed / sheet", "Thickness": "mm", "Max strain": "%"}
-# (t, rgb) stops; "Rainbow" is fcmesh.colormap's (the result meshes' colours since 0.1). The
-# preferences' colour maps (app/color_maps.STOPS) are used when that module is there, so the
-# ColorMap preference and the view property name the same maps.
-_BUILTIN = {
-    "Rainbow": [(0.0, 0.0, 1.0), (0.0, 1.0, 1.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0),
-                (1.0, 0.0, 0.0)],
-    "Viridis": [(0.267, 0.005, 0.329), (0.229, 0.322, 0.546), (0.128, 0.567, 0.551),
-                (0.369, 0.789, 0.383), (0.993, 0.906, 0.144)],
-    "Grey": [(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)],
-}
-try:
-    from ImoldWorkbench.app.color_maps import STOPS as _STOPS
-except ImportError:
-    _STOPS = _BUILTIN
+# (t, rgb) stops of the preferences' colour maps (app/color_maps.STOPS), so the ColorMap
+# preference and the view property name the same maps; "Rainbow" is fcmesh.colormap's.
 COLOR_MAPS = {name: tuple((k / (len(rgb) - 1.0), tuple(rgb[k])) for k in range(len(rgb)))
-              for name, rgb in _STOPS.items()}
+              for name, rgb in STOPS.items()}
 DEFAULT_MAP = "Rainbow"
-PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/iMold"
 
 
 def field_values(fmap, field, sheet_thickness=1.0):
@@ -87,16 +77,10 @@ def auto_range(values, field, ignore=None):
 
 
 def map_colors(values, lo, hi, name=DEFAULT_MAP):
-    """RGB (k,3) in [0,1] of values (k,) on colour map ``name`` between lo and hi (clipped;
-    NaN -> the low end). "Rainbow" gives exactly fcmesh.colormap's colours."""
-    stops = COLOR_MAPS.get(name, COLOR_MAPS[DEFAULT_MAP])
-    x = np.asarray(values, dtype=float).reshape(-1)
-    span = float(hi) - float(lo)
-    t = np.zeros_like(x) if not span > 0 else np.clip((x - float(lo)) / span, 0.0, 1.0)
-    t = np.where(np.isfinite(t), t, 0.0)
-    ts = np.array([s[0] for s in stops])
-    rgb = np.array([s[1] for s in stops])
-    return np.column_stack([np.interp(t, ts, rgb[:, k]) for k in range(3)])
+    """RGB (k,3) in [0,1] of values (k,) on colour map ``name`` (an unknown name: the default)
+    between lo and hi (clipped; NaN -> the low end). "Rainbow" gives exactly fcmesh.colormap's
+    colours."""
+    return color_maps.colors(values, name if name in STOPS else DEFAULT_MAP, lo, hi)
 
 
 def nice_ticks(lo, hi, target=5):
@@ -129,24 +113,13 @@ def tick_label(value, step):
 
 def preference_defaults():
     """(colour map name, range or None) from the iMold preferences (app.preferences.color_map:
-    the map and its fixed range, None when it follows the data); without that module the
-    parameters ColorMap, ColorRangeAuto, ColorRangeMin, ColorRangeMax of PARAM_PATH. A bad
-    stored value gives the built-in defaults and one line in the report view."""
+    the map and its fixed range, None when it follows the data). A bad stored value gives the
+    built-in defaults and one line in the report view."""
+    from ImoldWorkbench.app import preferences       # Edit > Preferences > iMold
     name, rng = DEFAULT_MAP, None
     try:
-        from ImoldWorkbench.app import preferences       # Edit > Preferences > iMold
-        got = preferences.color_map()
-        name, rng = (got[0], got[1]) if isinstance(got, tuple) else (got, None)
-    except ImportError:
-        try:
-            import FreeCAD
-            p = FreeCAD.ParamGet(PARAM_PATH)
-            name = p.GetString("ColorMap", DEFAULT_MAP) or DEFAULT_MAP
-            lo, hi = p.GetFloat("ColorRangeMin", 0.0), p.GetFloat("ColorRangeMax", 0.0)
-            rng = None if p.GetBool("ColorRangeAuto", True) else (lo, hi)
-        except Exception:      # no FreeCAD (pure tests): the built-in defaults
-            pass
-    except ValueError as exc:  # a stored preference breaks its rule
+        name, rng = preferences.color_map()
+    except ValueError as exc:  # a stored preference breaks its rule (PreferenceError)
         try:
             import FreeCAD
             FreeCAD.Console.PrintWarning("iMold: %s; the default colours are used\n" % exc)

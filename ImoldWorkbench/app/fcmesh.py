@@ -150,16 +150,8 @@ def colormap(values, vmin=None, vmax=None):
 
     vmin/vmax default to the data range; a constant field maps to the low end (blue).
     """
-    x = np.asarray(values, dtype=float).reshape(-1)
-    lo = np.nanmin(x) if vmin is None else float(vmin)
-    hi = np.nanmax(x) if vmax is None else float(vmax)
-    span = hi - lo
-    t = np.zeros_like(x) if not span > 0 else np.clip((x - lo) / span, 0.0, 1.0)
-    t = np.where(np.isfinite(t), t, 0.0)
-    stops = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
-    rgb = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 1.0, 0.0],
-                    [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-    return np.column_stack([np.interp(t, stops, rgb[:, k]) for k in range(3)])
+    from ImoldWorkbench.app import color_maps
+    return color_maps.colors(values, "Rainbow", vmin, vmax)
 
 
 def set_face_colors(obj, rgb, prop=COLOR_PROPERTY):

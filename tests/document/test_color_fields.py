@@ -5,7 +5,7 @@ whose sheet is the part shrunk by 2 along x and 1.25 along y (stretches 2 and 1.
 import numpy as np
 import pytest
 
-from ImoldWorkbench.app import color_fields
+from ImoldWorkbench.app import color_fields, preferences
 
 
 def _grid_map(sx=2.0, sy=1.25):
@@ -80,7 +80,7 @@ def test_setup_bar_spec_labels_both_ends_and_round_ticks():
 
 
 def test_preference_defaults_read_the_parameters(freecad):
-    p = freecad.ParamGet(color_fields.PARAM_PATH)
+    p = freecad.ParamGet(preferences.PARAM_PATH)
     keys = {"ColorMap": (p.GetString, p.SetString, p.RemString, "Viridis"),
             "ColorRangeAuto": (p.GetBool, p.SetBool, p.RemBool, False),
             "ColorRangeMin": (p.GetFloat, p.SetFloat, p.RemFloat, 1.0),
