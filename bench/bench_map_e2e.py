@@ -75,7 +75,7 @@ def bare_gmsh(step, h, adaptive=True):
         shell.exportBrep(brep)
         gmsh = G._import_gmsh()
         t, c = time.perf_counter(), time.process_time()
-        _, _, tris, _, _ = run_gmsh(gmsh, brep, float(h), True, 6, adaptive)
+        _, _, tris, _, _ = run_gmsh(gmsh, brep, float(h), True, 6, adaptive, batched=False)
         return time.perf_counter() - t, int(len(tris)), time.process_time() - c
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -39,3 +39,12 @@ def hang(seconds):
     os.write(1, b"Info    : Meshing surface 3 (BSpline surface, Frontal-Delaunay)\n")
     time.sleep(seconds)
     return {}, {}
+
+
+def crash_or_hang(crash):
+    """One of several processes sharing a mesh: the crashing one (after a while, so the other
+    is surely running) or the one that would run on for a minute."""
+    if crash:
+        time.sleep(1.0)
+        terminate()
+    return hang(60)

@@ -192,18 +192,14 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
             with _GMSH_LOCK:
                 if isolate:
                     # a gmsh crash (C++ terminate) ends only the child: a TessellationError here
-                    arrays, meta = gmsh_process.run_task(
-                        "ImoldWorkbench.app.gmsh_session", "mesh_task",
-                        {"path": brep, "h": h, "algorithm": int(algorithm),
-                         "adaptive": bool(adaptive), "threads": threads})
-                    info.update(meta["info"], gmsh_version=meta["gmsh_version"])
-                    return (arrays["tags"], arrays["coords"], arrays["tris"], arrays["ents"],
-                            meta["warnings"])
+                    return _mesh_in_children(brep, h, algorithm, adaptive, threads, info,
+                                             tmpdir)
                 got = {}
                 try:
                     out = run_gmsh(gmsh, brep, h, False, algorithm, bool(adaptive), threads, got)
                 except GmshSessionError as exc:
                     raise TessellationError(str(exc)) from None
+                got.pop("batches_done", None)
                 info.update(got, gmsh_version=getattr(gmsh, "__version__", "?"))
                 return out
         # From the main thread gmsh runs in a worker, so that Ctrl-C and SIGTERM are answered
@@ -216,6 +212,8 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     t_gmsh = time.perf_counter()
     gmsh_seconds = t_gmsh - t0
 
+    order = np.argsort(ents, kind="stable")   # surface by surface, however many processes
+    tris, ents = tris[order], ents[order]
     X, F = _weld(tags, coords, tris)
     keep = (F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 2] != F[:, 0])
     collapsed = int(np.sum(~keep))
@@ -245,6 +243,41 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     stats.update(info)
     stats.update(mesh_quality(X, F))
     return X, F, stats
+
+
+def _mesh_in_children(brep, h, algorithm, adaptive, threads, info, tmpdir):
+    """The shell's batches meshed by gmsh_process.worker_count() children sharing the work
+    (app.gmsh_session.claim_in); their nodes and triangles put together, tags kept apart
+    (_weld merges the curve nodes every child meshed, at the same coordinates). Returns
+    run_gmsh's (tags, coords, tris, ents, warnings)."""
+    workers = gmsh_process.worker_count()
+    claims = None
+    if workers > 1:
+        claims = os.path.join(tmpdir, "claims")
+        os.mkdir(claims)
+    task = {"path": brep, "h": h, "algorithm": int(algorithm), "adaptive": bool(adaptive),
+            "threads": threads, "claims": claims}
+    answers = gmsh_process.run_tasks("ImoldWorkbench.app.gmsh_session", "mesh_task",
+                                     [task] * workers)
+    tags, coords, tris, ents, warnings, done = [], [], [], [], [], []
+    offset = 0
+    for arrays, meta in answers:
+        tags.append(arrays["tags"] + offset)
+        tris.append(arrays["tris"] + offset)
+        offset += int(arrays["tags"].max()) + 1 if len(arrays["tags"]) else 0
+        coords.append(arrays["coords"])
+        ents.append(arrays["ents"])
+        warnings.extend(w for w in meta["warnings"] if w not in warnings)
+        done.extend(meta["info"].get("batches_done", []))
+    first = answers[0][1]
+    batches = int(first["info"].get("gmsh_batches", 0))
+    if sorted(done) != list(range(batches)):
+        raise TessellationError("gmsh: the meshing processes left batches %s of %d unmeshed"
+                                % (sorted(set(range(batches)) - set(done)), batches))
+    info.update({k: v for k, v in first["info"].items() if k != "batches_done"},
+                gmsh_version=first["gmsh_version"], gmsh_workers=workers)
+    return (np.concatenate(tags), np.concatenate(coords), np.concatenate(tris),
+            np.concatenate(ents), warnings)
 
 
 def _in_worker(fn):

@@ -7,8 +7,10 @@ process (FreeCAD's GUI, OpenMP) deadlocked the child under FreeCAD 1.0. It reads
 parent wrote, answers through a pipe (so a file-size limit of the parent does not cut the answer
 short) and its gmsh messages come back on stderr, so the last error before a crash can be
 reported. Cost: one interpreter start with numpy and gmsh, about 0.2 s (measured in
-bench/RESULTS_molds.md); in the GUI a spare child is started after each mesh, imports done, so
-the next recompute does not wait for it. Where no Python executable is found (an embedded FreeCAD without one)
+bench/RESULTS_molds.md); in the GUI spare children are started after each mesh, imports done,
+so the next recompute does not wait for them, and `map` starts its children first (prestart).
+Several children can share one shell's batches of surfaces (run_tasks, worker_count,
+app.gmsh_session.surface_batches): the mesh does not depend on how many. Where no Python executable is found (an embedded FreeCAD without one)
 the caller meshes in its own process.
 """
 
@@ -23,13 +25,13 @@ import subprocess
 import sys
 import threading
 
-from ImoldWorkbench.app.mold_analysis import TessellationError
+from ImoldWorkbench.app.tessellation_errors import TessellationError
 
 _MESHING = re.compile(r"Meshing (curve|surface) (\d+)\b")
 _ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 _RUNNING = set()                 # live children (subprocess.Popen), for kill_running()
 _RUNNING_LOCK = threading.Lock()
-_SPARE = []                      # at most one idle child (GUI): imports done, waiting for a task
+_SPARE = []                      # idle children (GUI, prestart): imports done, waiting for a task
 
 
 class GmshCrashed(TessellationError):
@@ -120,18 +122,22 @@ def _start_child(exe, paths):
 
 
 def _take_child(exe, paths):
-    """The spare child if it is alive and was started the same way, else a new one."""
-    for proc in _drop_spare():
+    """A spare child if one is alive and was started the same way, else a new one (spares
+    that died or were started otherwise are dropped)."""
+    while True:
+        with _RUNNING_LOCK:
+            proc = _SPARE.pop(0) if _SPARE else None
+        if proc is None:
+            return _start_child(exe, paths)
         if proc.poll() is None and proc.imold_key == (exe, tuple(paths)):
             return proc
         proc.kill()
         proc.wait()
-    return _start_child(exe, paths)
 
 
-def _keep_spare(exe, paths):
-    """In the GUI, start the next child now (the user recomputes again soon); a command-line
-    run meshes once, and a spare would only take CPU from the solve."""
+def _keep_spare(exe, paths, count=1):
+    """In the GUI, start the next ``count`` children now (the user recomputes again soon); a
+    command-line run meshes once, and spares would only take CPU from the solve."""
     try:
         import FreeCAD
         gui = bool(getattr(FreeCAD, "GuiUp", False))
@@ -139,12 +145,46 @@ def _keep_spare(exe, paths):
         gui = False
     if not gui or os.environ.get("IMOLD_GMSH_NO_SPARE"):
         return
+    _add_spares(exe, paths, count)
+
+
+def _add_spares(exe, paths, count):
     with _RUNNING_LOCK:
-        if _SPARE:
-            return
-    proc = _start_child(exe, paths)
-    with _RUNNING_LOCK:
-        _SPARE.append(proc)
+        missing = count - len(_SPARE)
+    for _ in range(max(0, missing)):
+        proc = _start_child(exe, paths)
+        with _RUNNING_LOCK:
+            _SPARE.append(proc)
+
+
+def worker_count():
+    """How many meshing children mesh one shell: IMOLD_GMSH_WORKERS if set, else the cores
+    this process may use, at most 4 (the batches are few; more children only add start-up).
+    The mesh does not depend on it (app.gmsh_session.surface_batches)."""
+    value = os.environ.get("IMOLD_GMSH_WORKERS", "").strip()
+    if value:
+        try:
+            return max(1, int(value))
+        except ValueError:
+            raise TessellationError("IMOLD_GMSH_WORKERS must be a whole number >= 1, got %r"
+                                    % value)
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    return max(1, min(4, cores))
+
+
+def prestart(count=None):
+    """Start ``count`` (worker_count()) children now, imports done, for a mesh to come (the
+    command line's ``map`` calls it first, so their start overlaps the STEP import). Children
+    not used are stopped at exit."""
+    exe = python_executable()
+    if exe is None or not available():
+        return 0
+    count = worker_count() if count is None else int(count)
+    _add_spares(exe, _search_paths(("gmsh", "numpy")), count)
+    return count
 
 
 def _search_paths(modules):
@@ -177,24 +217,68 @@ def run_task(module, function, kwargs, what="gmsh", paths=()):
     kill_running() raises TessellationError("... cancelled"). Blocks until the child ends (call
     it from a worker thread where the caller must keep answering).
     """
-    import numpy as np
+    return run_tasks(module, function, [kwargs], what, paths)[0]
+
+
+def run_tasks(module, function, kwargs_list, what="gmsh", paths=()):
+    """run_task for each kwargs of ``kwargs_list``, all at once, one child each (spares
+    first). Returns their answers in that order. When one child fails, the others are stopped
+    and that failure is raised (as run_task would)."""
     exe = python_executable()
     if exe is None:
         raise TessellationError("%s: no Python interpreter to run the meshing process" % what)
     found = _search_paths(("gmsh", "numpy"))
-    spec = json.dumps({"module": module, "function": function, "kwargs": kwargs,
-                       "paths": list(paths)})
     sys.stdout.flush()
     sys.stderr.flush()
-    proc = _take_child(exe, found)
-    with _RUNNING_LOCK:
-        _RUNNING.add(proc)
+    procs, outputs = [], [None] * len(kwargs_list)
+    for _ in kwargs_list:
+        proc = _take_child(exe, found)
+        proc.imold_sibling_failed = False
+        procs.append(proc)
+        with _RUNNING_LOCK:
+            _RUNNING.add(proc)
+
+    def talk(i):
+        spec = json.dumps({"module": module, "function": function, "kwargs": kwargs_list[i],
+                           "paths": list(paths)})
+        try:
+            outputs[i] = procs[i].communicate(spec.encode("utf-8"))
+        except (OSError, ValueError):
+            outputs[i] = (b"", b"")
+        if procs[i].returncode != 0:
+            for other in procs:            # a failed share fails the mesh: stop the others now
+                if other is not procs[i] and other.poll() is None:
+                    other.imold_sibling_failed = True
+                    try:
+                        other.kill()
+                    except OSError:
+                        pass
     try:
-        out, err = proc.communicate(spec.encode("utf-8"))
+        threads = [threading.Thread(target=talk, args=(i,), daemon=True)
+                   for i in range(1, len(procs))]
+        for t in threads:
+            t.start()
+        talk(0)
+        for t in threads:
+            t.join()
     finally:
         with _RUNNING_LOCK:
-            _RUNNING.discard(proc)
-        _keep_spare(exe, found)
+            for proc in procs:
+                _RUNNING.discard(proc)
+        _keep_spare(exe, found, len(procs))
+    answers, failures = [], []
+    for proc, (out, err) in zip(procs, outputs):
+        try:
+            answers.append(_answer_of(proc, out, err, what))
+        except BaseException as exc:
+            failures.append((proc.imold_sibling_failed, exc))
+    if failures:
+        raise sorted(failures, key=lambda f: f[0])[0][1]   # the cause, not a stopped sibling
+    return answers
+
+
+def _answer_of(proc, out, err, what):
+    import numpy as np
     lines = [" ".join(s.split()) for s in err.decode("utf-8", "replace").splitlines()]
     code = proc.returncode
     if proc.imold_killed:

@@ -1,9 +1,15 @@
 """One gmsh session on a shell in a .brep file: options, the adaptive size field, raw nodes and
 triangles out. numpy and gmsh only (no FreeCAD), so that it also runs in the meshing child
 process (app.gmsh_child) that app.gmsh_process starts; app.gmsh_mesher welds and checks what it
-returns."""
+returns.
+
+Surfaces are meshed in batches (surface_batches), one gmsh ``generate(2)`` per batch after the
+curves are meshed once: gmsh seeds its random perturbation at each generate, so a batch's mesh
+depends on that batch alone, and several processes (app.gmsh_process.run_tasks) can each mesh
+some batches of the same shell and give, together, exactly the mesh one process gives."""
 
 import math
+import os
 import time
 
 import numpy as np
@@ -86,14 +92,102 @@ def adaptive_field(gmsh, h):
     return features, hmax
 
 
+# The shell is cut into about this many batches of surfaces. Fixed, not the number of
+# processes, so that the mesh is the same on every machine; ~5 ms per generate call.
+BATCHES = 24
+
+
+def _curve_elements(gmsh, c):
+    _, tags, _ = gmsh.model.mesh.getElements(1, c)
+    return sum(len(t) for t in tags)
+
+
+def surface_batches(gmsh):
+    """Batches of surface tags in the current model, its curves already meshed: consecutive
+    surfaces (in tag order) grouped until a batch's estimated triangle count reaches
+    1/BATCHES of the total. Returns (batches: list of lists of tags, estimates: list of float),
+    a function of the model and its 1D mesh only.
+
+    Estimate: the face's area over an equilateral triangle of its boundary's mean element
+    length (adaptive interiors are coarser: an upper bound), at least its boundary elements.
+    """
+    surfaces = sorted(int(t) for _, t in gmsh.model.getEntities(2))
+    per_curve = {}
+    est = []
+    for s in surfaces:
+        n, length = 0, 0.0
+        for _, c in gmsh.model.getBoundary([(2, s)], combined=False, oriented=False):
+            c = abs(int(c))
+            if c not in per_curve:
+                per_curve[c] = (_curve_elements(gmsh, c), float(gmsh.model.occ.getMass(1, c)))
+            n += per_curve[c][0]
+            length += per_curve[c][1]
+        spacing = length / n if n else 0.0
+        area = float(gmsh.model.occ.getMass(2, s))
+        est.append(max(float(n), area / (math.sqrt(3) / 4 * spacing ** 2) if spacing > 0
+                       else float(n)))
+    target = sum(est) / BATCHES
+    batches, sizes, cur, acc = [], [], [], 0.0
+    for s, e in zip(surfaces, est):
+        cur.append(s)
+        acc += e
+        if acc >= target:
+            batches.append(cur)
+            sizes.append(acc)
+            cur, acc = [], 0.0
+    if cur:
+        batches.append(cur)
+        sizes.append(acc)
+    return batches, sizes
+
+
+def claim_in(folder):
+    """A claim function for run_gmsh: True for the first process to claim batch j in
+    ``folder`` (an exclusive file create: processes sharing the folder share the work)."""
+    def claim(j):
+        try:
+            os.close(os.open(os.path.join(folder, "batch%d" % j),
+                             os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            return True
+        except FileExistsError:
+            return False
+    return claim
+
+
+def _mesh_batches(gmsh, claim, info):
+    """Mesh the curves, then the batches this process claims (largest first). Returns the
+    surface tags meshed here (sorted)."""
+    gmsh.model.mesh.generate(1)
+    batches, sizes = surface_batches(gmsh)
+    gmsh.option.setNumber("Mesh.MeshOnlyVisible", 1)
+    gmsh.model.setVisibility(gmsh.model.getEntities(2), 0)
+    mine, done = [], []
+    for j in sorted(range(len(batches)), key=lambda j: (-sizes[j], j)):
+        if claim is not None and not claim(j):
+            continue
+        dimtags = [(2, s) for s in batches[j]]
+        gmsh.model.setVisibility(dimtags, 1)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.setVisibility(dimtags, 0)
+        mine.extend(batches[j])
+        done.append(j)
+    if info is not None:
+        info.update(gmsh_batches=len(batches), batches_done=sorted(done))
+    return sorted(mine)
+
+
 def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=None,
-              terminal=False):
+              terminal=False, batched=True, claim=None):
     """One gmsh session: the shell in (a .brep file at ``path``), raw nodes and triangles out.
 
     Returns (node tags (k,), coords (k,3), triangles (m,3) of node tags, gmsh surface tag per
     triangle (m,), warnings). Starts and finalises its own session, or, if the caller has one
     running, works in a model of its own and restores the caller's model and options.
     ``terminal``: gmsh also prints its messages (to a child's log, app.gmsh_process).
+    ``batched``: mesh the surfaces in batches (the mesh every caller of mesh_shell gets);
+    False: one ``generate(2)`` of everything (bare gmsh, for benchmarks). ``claim``: j -> bool,
+    whether this process meshes batch j (claim_in; None: all); only the surfaces meshed here
+    are returned.
     """
     shared = gmsh_running(gmsh)
     saved, prev_model, warnings = {}, None, []
@@ -118,6 +212,7 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
             options += (("General.NumThreads", threads), ("Mesh.MaxNumThreads2D", threads))
         if terminal:
             options += (("General.Terminal", 1),)
+        options += (("Mesh.MeshOnlyVisible", 0),)        # saved for a caller's session
         for name, value in options:
             if shared and name not in saved:
                 saved[name] = gmsh.option.getNumber(name)
@@ -133,11 +228,15 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
             if info is not None:
                 info.update(feature_curves=features, max_mesh_size=hmax,
                             size_field_seconds=time.perf_counter() - t)
-        gmsh.model.mesh.generate(2)
+        if batched:
+            surfaces = _mesh_batches(gmsh, claim, info)
+        else:
+            gmsh.model.mesh.generate(2)
+            surfaces = sorted(int(t) for _, t in gmsh.model.getEntities(2))
         tags, coords, _ = gmsh.model.mesh.getNodes()
         tris, ents = [], []
-        for dim, tag in gmsh.model.getEntities(2):
-            types, _, nodes = gmsh.model.mesh.getElements(dim, tag)
+        for tag in surfaces:
+            types, _, nodes = gmsh.model.mesh.getElements(2, tag)
             for t, nd in zip(types, nodes):
                 if t != 2:
                     raise GmshSessionError(f"gmsh produced non-triangle surface elements "
@@ -171,6 +270,10 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
             except ValueError:  # its SIGINT reset fails outside the main thread; harmless
                 if main:
                     raise
+    if claim is not None and not tris:       # another process meshed every batch
+        return (np.asarray(tags, dtype=np.int64),
+                np.asarray(coords, dtype=float).reshape(-1, 3),
+                np.zeros((0, 3), dtype=np.int64), np.zeros(0, dtype=np.int64), warnings)
     if not tris or not sum(len(t) for t in tris):
         raise GmshSessionError(f"gmsh produced no triangles at mesh size {h:g} mm "
                                 f"({'; '.join(warnings[:3])})")
@@ -178,14 +281,17 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
             np.concatenate(tris), np.concatenate(ents), warnings)
 
 
-def mesh_task(path, h, algorithm, adaptive, threads):
+def mesh_task(path, h, algorithm, adaptive, threads, claims=None):
     """The meshing child's task (app.gmsh_child): run_gmsh on the .brep at ``path`` with gmsh's
-    messages on this process's terminal (the parent reads them after a crash). Returns (arrays
-    {tags, coords, tris, ents}, meta {warnings, info, gmsh_version})."""
+    messages on this process's terminal (the parent reads them after a crash); ``claims``: the
+    folder where the processes meshing this shell claim batches (None: mesh them all). Returns
+    (arrays {tags, coords, tris, ents}, meta {warnings, info, gmsh_version})."""
     import gmsh
     info = {}
+    claim = claim_in(claims) if claims else None
     tags, coords, tris, ents, warnings = run_gmsh(gmsh, path, float(h), True, int(algorithm),
-                                                  bool(adaptive), threads, info, terminal=True)
+                                                  bool(adaptive), threads, info, terminal=True,
+                                                  claim=claim)
     return ({"tags": tags, "coords": coords, "tris": tris, "ents": ents},
             {"warnings": warnings, "info": info,
              "gmsh_version": getattr(gmsh, "__version__", "?")})

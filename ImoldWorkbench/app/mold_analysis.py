@@ -15,10 +15,7 @@ import FreeCAD
 import Part
 
 from ImoldWorkbench.Solver.mesh import frame_basis
-
-
-class TessellationError(ValueError):
-    """The mold cannot be turned into a formed surface; the message names the problem."""
+from ImoldWorkbench.app.tessellation_errors import TessellationError  # noqa: F401 (re-exported)
 
 
 # A planar face counts as facing against d when its outward normal is within this angle of -d.

@@ -93,6 +93,9 @@ def _material(args):
 
 def run_map(args):
     _check_args(args)
+    # the meshing children start now: their interpreters and imports overlap ours and the STEP
+    from ImoldWorkbench.app import gmsh_process
+    gmsh_process.prestart()
     t_import = time.perf_counter()
     try:
         solid = read_mold_step(args.mold)
