@@ -105,6 +105,10 @@ class _Interruptible:
 def main(argv=None, prog=PROG):
     """Run the CLI; returns the exit code (never raises for bad input). ``prog`` is the command
     named in usage messages (the freecadcmd runner passes its own)."""
+    if hasattr(signal, "SIGXFSZ") and threading.current_thread() is threading.main_thread():
+        # Python ignores it at start, freecadcmd 1.0's embedded Python does not: a write past a
+        # file-size limit must be an error (exit 3), not death by signal
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     try:
         parser = build_parser(prog)
         args = parser.parse_args(argv)
@@ -175,5 +179,15 @@ def _flush_streams():
         try:
             if stream is not None:
                 stream.flush()
-        except (OSError, ValueError):     # closed or broken: nothing more can reach it
+        except ValueError:                # closed: nothing more can reach it
             pass
+        except OSError:
+            # full or broken (reported already): what is still buffered goes to /dev/null, or
+            # Python's own flush at exit fails again and ends the process with status 120
+            try:
+                null = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(null, stream.fileno())
+                os.close(null)
+                stream.flush()
+            except (OSError, ValueError):
+                pass

@@ -400,16 +400,31 @@ def test_every_subcommand_writes_through_a_symlink(inputs, unchanged, tmp_path, 
 @pytest.mark.parametrize("moment", ["early", "saving"])
 def test_every_subcommand_interrupted(inputs, unchanged, tmp_path, which, moment):
     name, argv, out = [c for c in _subcommands(inputs, tmp_path) if c[0] == which][0]
-    proc = subprocess.Popen([VENV_PYTHON, "-m", "ImoldWorkbench"] + argv, cwd=REPO,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0 = time.time()
-    while proc.poll() is None and time.time() - t0 < 120:
-        if (moment == "early" and time.time() - t0 > 0.6) or \
-                (moment == "saving" and temporaries(str(tmp_path))):
-            proc.send_signal(signal.SIGTERM)
+    # "early": 0.6 s in; a run that is over by then (calibration-kit under Python 3.13) is tried
+    # again with the signal sooner, where it may also land before the CLI's handlers exist
+    # (death by SIGTERM: then too nothing may be left behind)
+    for delay in ((0.6, 0.35, 0.2) if moment == "early" else (None,)):
+        proc = subprocess.Popen([VENV_PYTHON, "-m", "ImoldWorkbench"] + argv, cwd=REPO,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t0, sent = time.time(), False
+        while proc.poll() is None and time.time() - t0 < 120:
+            if (moment == "early" and time.time() - t0 > delay) or \
+                    (moment == "saving" and temporaries(str(tmp_path))):
+                proc.send_signal(signal.SIGTERM)
+                sent = True
+                break
+            time.sleep(0.005)
+        o, e = proc.communicate(timeout=240)
+        if moment == "saving" or sent:
             break
-        time.sleep(0.005)
-    o, e = proc.communicate(timeout=240)
+        assert proc.returncode in (EXIT_OK, EXIT_FAILS), e       # done before the signal
+        for n in listing(str(tmp_path)):
+            os.remove(os.path.join(str(tmp_path), n))
+    else:
+        pytest.fail("%s always finished before %.2f s: no interrupt was tried" % (which, delay))
+    if moment == "early" and delay < 0.6 and proc.returncode == -signal.SIGTERM:
+        assert listing(str(tmp_path)) == []
+        return
     if proc.returncode != EXIT_INTERRUPTED and moment == "saving":
         # the save may finish between the temporary's appearance and the signal: then the
         # output must be complete and alone

@@ -7,7 +7,8 @@ fails naming the item; an empty design prints the outline and the fiducials with
 ``sample_design()`` (tests/print_designs.py, shared with test_exporters.py) returns the data and
 the analytic areas.
 The last test runs the geometry and the exporters in FreeCAD's own interpreter (/usr/bin/python3:
-Debian's shapely 1.8, ezdxf 0.18, reportlab 3.6) and compares with this interpreter's results.
+Debian's own shapely, ezdxf, reportlab; on Debian 12 1.8, 0.18, 3.6) and compares with this
+interpreter's results.
 """
 
 import json
@@ -231,9 +232,21 @@ export_pdf.write_pdf(layers, os.path.join(out, "fc.pdf"), part="fc", date="2026-
 export_gerber.write_gerbers(layers, out, "fc")
 doc = ezdxf.readfile(os.path.join(out, "fc.dxf"))
 print(json.dumps({"versions": [shapely.__version__, ezdxf.__version__, reportlab.Version],
+                  "files": [m.__file__ for m in (shapely, ezdxf, reportlab)],
                   "summary": layers.summary(), "insunits": doc.header["$INSUNITS"],
                   "polylines": len(doc.modelspace().query("LWPOLYLINE"))}))
 """
+
+
+def _debian_codename():
+    try:
+        with open("/etc/os-release") as fh:
+            for line in fh:
+                if line.startswith("VERSION_CODENAME="):
+                    return line.split("=", 1)[1].strip().strip('"')
+    except OSError:
+        pass
+    return ""
 
 
 def test_geometry_and_exporters_in_freecads_interpreter(system_python, layers, tmp_path):
@@ -243,7 +256,10 @@ def test_geometry_and_exporters_in_freecads_interpreter(system_python, layers, t
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(r.stdout.strip().splitlines()[-1])
     shp, dxf, rl = res["versions"]
-    assert shp.startswith("1.8") and dxf.startswith("0.18") and rl.startswith("3.6"), res
+    venv = os.path.realpath(os.path.join(REPO, ".venv"))
+    assert not [f for f in res["files"] if os.path.realpath(f).startswith(venv)], res["files"]
+    if _debian_codename() == "bookworm":         # Debian 12's own versions (Debian 13: newer)
+        assert shp.startswith("1.8") and dxf.startswith("0.18") and rl.startswith("3.6"), res
     assert res["insunits"] == 4
     mine = layers.summary()
     for name, s in res["summary"].items():

@@ -214,7 +214,8 @@ def test_base_face_errors():
         T.find_base_face(Part.Shape())
     with pytest.raises(TessellationError, match="no solid"):
         T.find_base_face(Part.makePlane(10, 10))
-    two = Part.makeCompound([Part.makeBox(1, 1, 1), Part.makeBox(1, 1, 1, V(5, 0, 0))])
+    # Part.Compound, not Part.makeCompound: the latter segfaults in FreeCAD 1.0 (objects/trace.py)
+    two = Part.Compound([Part.makeBox(1, 1, 1), Part.makeBox(1, 1, 1, V(5, 0, 0))])
     with pytest.raises(TessellationError, match="2 solids"):
         T.find_base_face(two)
     with pytest.raises(TessellationError, match="draw direction"):
