@@ -83,14 +83,15 @@ def add_setup(doc, mesh_size=MESH_SIZE):
     return mold, setup
 
 
-def build(doc, gui_command=None):
+def build(doc, gui_command=None, mesh_size=MESH_SIZE):
     """Build the panel design in doc; returns (setup, summary dict). ``gui_command`` (the GUI's
-    FreeCADGui.doCommand) records the user-level calls as a macro would; None runs them here."""
+    FreeCADGui.doCommand) records the user-level calls as a macro would; None runs them here.
+    ``mesh_size`` mm: the setup's (tests route the same design on two meshes)."""
     import numpy as np
     import ImoldWorkbench.api as imold
     from ImoldWorkbench.objects import component
     from ImoldWorkbench.objects.net_lookup import nets_of
-    _mold, setup = add_setup(doc)
+    _mold, setup = add_setup(doc, mesh_size)
     imported = imold.import_kicad_netlist(setup, NETLIST, clearance=CLEARANCE)
     doc.recompute()
     fmap = imold.get_forming_map(setup)

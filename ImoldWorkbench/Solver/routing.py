@@ -18,12 +18,14 @@ All lengths are sheet (printed, 2D) mm. Method:
    radius doubled up to max(LINK_EDGES median mesh edges, 16 pitches) while none is clear),
    and to each other; scipy.sparse.csgraph.dijkstra gives the least-cost lattice path, whose
    straight runs are merged.
-3. Simplify: greedy shortcutting of that path into few control points. A straight shortcut
-   i -> j is accepted when it stays on the sheet, keeps every clearance (routing_geometry's
-   KeepoutSet: exact distances), its strain (exact pieces between its mesh-edge crossings,
-   |A_t d| - 1 of each triangle crossed) stays within max(limit, the strain of the path part
-   it replaces) and its cost is no higher. The control points then move while that holds and
-   the cost drops (_tighten), which pulls corners onto the clearance zones' edges.
+3. Simplify (routing_taut.py): greedy shortcutting of that path into few control points. A
+   straight shortcut i -> j is accepted when it stays on the sheet, keeps every clearance
+   (routing_geometry's KeepoutSet: exact distances), its strain (exact pieces between its
+   mesh-edge crossings, |A_t d| - 1 of each triangle crossed) stays within max(limit, the
+   strain of the path part it replaces) and its cost is no higher. The control points then
+   move while that holds and the cost drops (tighten), sliding along their segments too,
+   which pulls corners onto the clearance zones' edges: the taut route of the sheet's
+   geometry and strain, not of whichever of the lattice's many equal-cost paths was found.
 4. Smooth with four-point subdivision (curves.four_point_subdivide, ``levels``) and verify the
    result (on the sheet, clearances, within ``max_deviation`` of the control polyline, max
    local strain over ``window`` mm as strain.evaluate_trace defines it). Where it fails,
@@ -60,6 +62,9 @@ from .routing_geometry import Keepout, KeepoutSet, RouteError, keepouts
 from .routing_geometry import cross2 as _cross
 from .routing_geometry import point_segment as _point_segment
 from .routing_lattice import has_lattice, lattice, lattice_pitch
+from .routing_walls import walls_between
+from .routing_taut import shortcuts as _shortcuts
+from .routing_taut import tighten as _tighten
 from .strain import DEFAULT_WINDOW, affine_maps, evaluate_trace
 
 GAIN = 3.0
@@ -68,11 +73,8 @@ BARRIER = 1000.0
 LINK_EDGES = 2.0        # largest endpoint link radius, in median mesh edge lengths ...
 LINK_PITCHES = 2.5      # ... first link radius, in lattice pitches
 WINDOW0 = 1.3           # first search ellipse: paths up to 1.3 x straight (+ 16 pitches)
-MAX_CANDIDATES = 32     # shortcut targets tested at once in a gap
 MAX_FIX_ROUNDS = 10
-GAIN_MIN = 1e-5        # smallest relative cost gain worth a move
 FAIL_SLACK = 0.005      # strain a failing route's smoothing may add to its polyline's
-TIGHTEN_ROUNDS = 24     # batched control-point moves (odd and even points alternate)
 
 _Keepout = Keepout      # the names of earlier versions
 
@@ -353,9 +355,12 @@ def _search(fm, g, lat, s, e, kset, limit, penalty):
             closed = not (binary_dilation(cut, np.ones((3, 3), bool)) &
                           np.isfinite(full[:n]).reshape(wx, wy)).any()
         if closed:
+            reach_s = np.isfinite((dist if whole else full)[:n]).reshape(wx, wy)
+            reach_e = np.isfinite(dijkstra(G, directed=False, indices=n + 1)[:n])
+            why = walls_between(lat, box, kset, reach_s, reach_e.reshape(wx, wy), margins[1])
             raise RouteError(f"the obstacles disconnect start ({s[0]:.4f}, {s[1]:.4f}) mm from "
                              f"end ({e[0]:.4f}, {e[1]:.4f}) mm: no way between them keeps the "
-                             f"clearance ({len(kset)} obstacles considered)", where=s)
+                             f"clearance ({len(kset)} obstacles considered){why}", where=s)
         C *= 3.0
     nodes = [int(pred[n + 1])]                    # walk back from the end to the start node
     while nodes[-1] != n:
@@ -367,93 +372,6 @@ def _search(fm, g, lat, s, e, kset, limit, penalty):
     turn = np.abs(_cross(d[:-1], d[1:])) > 1e-9 * lat.pitch ** 2
     turn |= np.einsum("ij,ij->i", d[:-1], d[1:]) <= 0
     return pts[np.r_[True, turn, True]], float(dist[n + 1])
-
-def _shortcuts(fm, g, pts, C, smax, keep, limit, penalty):
-    """Indices into pts (N,2) of the greedy shortcut control points (0 ... N-1)."""
-    n = len(pts)
-
-    def accept(i, js):
-        P = np.repeat(pts[i][None], len(js), axis=0)
-        on, sm, cost = g.segments(fm, P, pts[js], limit, penalty)
-        budget = np.maximum.accumulate(smax[i:])[js - i - 1]
-        ok = on & (sm <= np.maximum(budget, limit) + 1e-12)
-        ok &= cost <= (C[js] - C[i]) * (1 + 1e-9) + 1e-12
-        ok[ok] = keep.clear(P[ok], pts[js[ok]])
-        return ok
-
-    out, i = [0], 0
-    while i < n - 1:
-        # Doubling reach first, then the gap before the first failure beyond the best.
-        js = np.unique(np.minimum(i + 2 ** np.arange(1, int(np.log2(n)) + 2), n - 1))
-        js = js[js > i + 1]
-        ok = accept(i, js) if len(js) else np.zeros(0, bool)
-        j = int(js[ok].max()) if ok.any() else i + 1
-        while len(js[js > j]) and js[js > j][0] > j + 1:       # an untested gap after j
-            gap = np.arange(j + 1, js[js > j][0])
-            gap = np.unique(gap[np.linspace(0, len(gap) - 1, MAX_CANDIDATES).astype(int)])
-            okf = accept(i, gap)
-            js = np.union1d(js, gap)
-            j = max(j, int(gap[okf].max())) if okf.any() else j
-        out.append(j)
-        i = j
-    return np.asarray(out)
-
-
-def _drop_collinear(ctrl, budget, step):
-    """Remove interior control points lying on their neighbours' chord (within 1e-6 mm); a
-    merged segment's strain budget (k-1,) is the largest of its parts'."""
-    ac, ab = ctrl[2:] - ctrl[:-2], ctrl[1:-1] - ctrl[:-2]
-    t = np.einsum("ij,ij->i", ab, ac)
-    on = (np.abs(_cross(ac, ab)) < 1e-6 * np.linalg.norm(ac, axis=1)) & (t >= 0) & \
-        (t <= np.einsum("ij,ij->i", ac, ac))
-    kept = np.flatnonzero(np.r_[True, ~on, True])
-    return ctrl[kept], np.maximum.reduceat(budget, kept[:-1]), step[kept]
-
-
-def _tighten(fm, g, ctrl, budget, keep, limit, penalty):
-    """Lower the cost of the control polyline (k,2) by moving its interior points: a batched
-    compass search (8 directions, step h, doubled after a move up to 4h, divided by 4 after a
-    failure down to h/64) plus steps of 1/4 .. 1 towards the neighbours' chord, odd and even
-    points alternating so that each moves with its neighbours fixed. A move must keep both
-    its segments acceptable as shortcuts (on the sheet, clear, strain within ``budget``
-    (k-1,) per segment) and lower their cost. Points reaching the chord are dropped."""
-    ctrl, budget, step = ctrl.copy(), np.asarray(budget, dtype=float), np.full(len(ctrl), g.h)
-    ang = np.arange(8) * np.pi / 4
-    unit = np.column_stack([np.cos(ang), np.sin(ang)])
-    tau = np.arange(1, 5) / 4.0
-    for it in range(TIGHTEN_ROUNDS):
-        ctrl, budget, step = _drop_collinear(ctrl, budget, step)
-        if not np.any(step[1:-1] >= g.h / 64):
-            break
-        ks = np.arange(1 + it % 2, len(ctrl) - 1, 2)
-        ks = ks[step[ks] >= g.h / 64]
-        a, b, c = ctrl[ks - 1], ctrl[ks], ctrl[ks + 1]
-        ac = c - a
-        t = np.clip(np.einsum("ij,ij->i", b - a, ac) / np.einsum("ij,ij->i", ac, ac), 0, 1)
-        to = a + t[:, None] * ac - b
-        cand = np.concatenate([b[:, None], b[:, None] + step[ks][:, None, None] * unit,
-                               b[:, None] + tau[None, :, None] * to[:, None]], axis=1)
-        nc = cand.shape[1]                   # candidate 0: stay (the cost to beat)
-        B, A_, C_ = cand.reshape(-1, 2), np.repeat(a, nc, axis=0), np.repeat(c, nc, axis=0)
-        n = len(B)
-        on, sm, cost = g.segments(fm, np.vstack([A_, B]), np.vstack([B, C_]), limit, penalty)
-        tot = (cost[:n] + cost[n:]).reshape(-1, nc)
-        cap = np.maximum(budget[ks - 1], budget[ks])
-        ok = (on[:n] & on[n:] & (np.maximum(sm[:n], sm[n:]) <= np.repeat(cap, nc) + 1e-12))
-        ok = ok.reshape(-1, nc) & (tot < tot[:, :1] * (1.0 - GAIN_MIN))
-        ok[:, 0] = False
-        idx = np.flatnonzero(ok.ravel())
-        if len(idx):
-            clear = keep.clear(A_[idx], B[idx]) & keep.clear(B[idx], C_[idx])
-            ok.ravel()[idx[~clear]] = False
-        tot = np.where(ok, tot, np.inf)
-        best = np.argmin(tot, axis=1)
-        moved = np.isfinite(tot[np.arange(len(ks)), best])
-        ctrl[ks[moved]] = cand[np.flatnonzero(moved), best[moved]]
-        step[ks[~moved]] /= 4.0
-        step[ks[moved]] = np.minimum(2.0 * step[ks[moved]], 4.0 * g.h)   # speed up a glide
-    return _drop_collinear(ctrl, budget, step)[0]
-
 
 def _violations(fmap, path, ctrl, levels, keep, width, window, threshold, deviation):
     """Control intervals (set) where the smoothed path (j,2) of ctrl (k,2) strays more than
