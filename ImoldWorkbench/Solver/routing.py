@@ -11,7 +11,8 @@ All lengths are sheet (printed, 2D) mm. Method:
    through route_graph; route() uses it only for its per-triangle Jacobians and the exact
    segment costing (RouteGraph.segments).
 2. Per call: obstacles become node masks (exact capsule rows, margin half an edge so that an
-   edge between two unblocked nodes keeps every clearance); only the nodes in the ellipse of
+   edge between two unblocked nodes keeps every clearance; an edge with a node inside that
+   margin but outside the zones is tested exactly); only the nodes in the ellipse of
    paths costing <= C take part (C grown until a path is found: the least-cost path of the
    whole lattice, see routing_lattice.py); start and end join as two extra nodes linked by
    clear straight segments (exact) to the unblocked nodes within LINK_PITCHES pitches (the
@@ -313,7 +314,7 @@ def _search(fm, g, lat, s, e, kset, limit, penalty):
     """Least-cost lattice path s -> e: (points (N,2) from s to e, its graph cost)."""
     pen = penalty(lat.eps.ravel(), limit).reshape(lat.eps.shape)
     pmin = max(min(1.0, float(pen.min())), 1e-6)        # cost >= pmin x length
-    margins = (0.5 * lat.step[0], 0.5 * lat.step[2])    # axis-parallel, diagonal edges
+    margins = (0.0, 0.5 * lat.step[0], 0.5 * lat.step[2])   # exact, axis, diagonal edges
     face = lat.face.reshape(lat.shape)
     C = WINDOW0 * float(np.linalg.norm(e - s)) + 16.0 * lat.pitch
     while True:
@@ -329,7 +330,14 @@ def _search(fm, g, lat, s, e, kset, limit, penalty):
             reach = np.linalg.norm(X - s, axis=1) + np.linalg.norm(X - e, axis=1)
             usable &= (reach <= C / pmin).reshape(wx, wy)
         blocked = lat.masks(kset, box, margins)
-        a, b, w = lat.edges(box, usable, blocked, pen)
+        a, b, w, unsure = lat.edges(box, usable, blocked, pen)
+        if unsure.any():                # near a clearance zone: the exact test decides
+            u = np.flatnonzero(unsure)
+            ok = kset.clear(lat.xy(i0 + a[u] // wy, j0 + a[u] % wy),
+                            lat.xy(i0 + b[u] // wy, j0 + b[u] % wy))
+            drop = np.ones(len(a), dtype=bool)
+            drop[u[~ok]] = False
+            a, b, w = a[drop], b[drop], w[drop]
         free = usable & ~blocked[0]
         si, sc, direct = _links(fm, g, lat, box, free, s, e, kset, limit, penalty, "start")
         ei, ec, _ = _links(fm, g, lat, box, free, e, s, kset, limit, penalty, "end")
@@ -357,7 +365,7 @@ def _search(fm, g, lat, s, e, kset, limit, penalty):
         if closed:
             reach_s = np.isfinite((dist if whole else full)[:n]).reshape(wx, wy)
             reach_e = np.isfinite(dijkstra(G, directed=False, indices=n + 1)[:n])
-            why = walls_between(lat, box, kset, reach_s, reach_e.reshape(wx, wy), margins[1])
+            why = walls_between(lat, box, kset, reach_s, reach_e.reshape(wx, wy), margins[2])
             raise RouteError(f"the obstacles disconnect start ({s[0]:.4f}, {s[1]:.4f}) mm from "
                              f"end ({e[0]:.4f}, {e[1]:.4f}) mm: no way between them keeps the "
                              f"clearance ({len(kset)} obstacles considered){why}", where=s)

@@ -25,6 +25,9 @@ Per call:
 - Masks: a node is blocked for an edge class when it lies within r + m of an obstacle (m =
   half the class's edge length: pitch/2 axis-parallel, pitch/sqrt 2 diagonal), so an edge
   between two unblocked nodes keeps r everywhere (each of its points is within m of a node).
+  Edges with a node within r + m but both nodes beyond r are checked exactly (the router's
+  KeepoutSet.clear), so a corridor is open on the lattice when a row of nodes fits in it,
+  not only when it is a pitch or more wider than the clearance needs.
   Each obstacle boundary segment is a capsule of radius r + m; its intersection with every
   lattice row is one interval (the capsule is convex: the hull of its two end discs' and its
   slab's intervals), filled node by node. Region interiors are filled by a point-in-polygon
@@ -202,24 +205,32 @@ class Lattice:
         blk[(i - i0) * wy + (j[rows] - j0)] = True
 
     def edges(self, box, usable, blocked, pen):
-        """Live edges of the window box: (a, b) local node ids (wx*wy numbering), weights.
-        usable (wx, wy) bool nodes taking part, blocked [axis, diagonal] (wx, wy) masks, pen
-        (m,4) penalty per triangle and direction."""
+        """Candidate edges of the window box: (a, b) local node ids (wx*wy numbering),
+        weights, unsure (bool: to be checked exactly). usable (wx, wy) bool nodes taking part,
+        blocked [exact, axis, diagonal] (wx, wy) masks (margin 0 and the two edge classes'),
+        pen (m,4) penalty per triangle and direction. An edge between two nodes free at its
+        class's margin is clear (module docstring); one between nodes free only at margin 0
+        may be, and is returned as unsure: without them a corridor narrower than its
+        clearance plus up to a pitch on either side had no lattice path, found or not by
+        where the nodes happened to fall across it."""
         i0, i1, j0, j1 = box
         wx, wy = i1 - i0, j1 - j0
         face = self.face.reshape(self.shape)[i0:i1, j0:j1]
         ids = np.arange(wx * wy).reshape(wx, wy)
-        ra, rb, rw = [], [], []
+        ra, rb, rw, ru = [], [], [], []
+        exact = usable & ~blocked[0]
         for k, (di, dj) in enumerate(DIRS):
             sa = (slice(max(0, -di), wx - max(0, di)), slice(max(0, -dj), wy - max(0, dj)))
             sb = (slice(max(0, di), wx - max(0, -di)), slice(max(0, dj), wy - max(0, -dj)))
-            free = usable & ~blocked[0 if k < 2 else 1]
-            live = free[sa] & free[sb]
+            sure = usable & ~blocked[1 if k < 2 else 2]
+            live = exact[sa] & exact[sb]
             fa, fb = face[sa][live], face[sb][live]
             ra.append(ids[sa][live])
             rb.append(ids[sb][live])
             rw.append(0.5 * self.step[k] * (pen[fa, k] + pen[fb, k]))
-        return np.concatenate(ra), np.concatenate(rb), np.concatenate(rw)
+            ru.append(~(sure[sa] & sure[sb])[live])
+        return (np.concatenate(ra), np.concatenate(rb), np.concatenate(rw),
+                np.concatenate(ru))
 
 
 _LATTICES = weakref.WeakKeyDictionary()

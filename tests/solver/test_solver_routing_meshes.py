@@ -97,3 +97,20 @@ def test_a_gap_too_narrow_by_a_tenth_is_named_with_its_width(maps):
         msg = str(err.value)
         assert "closed by obstacle 0, obstacle 1, the sheet edge" in msg, msg
         assert "(obstacle 0 and obstacle 1) is 1.4 mm, the route needs 1.5 mm" in msg, msg
+
+
+def test_a_corridor_a_pitch_wider_than_the_clearance_needs_is_found_on_every_mesh(maps):
+    # 1.5 mm for the centre line plus one lattice pitch (0.354 mm) and 0.02: a row of lattice
+    # nodes lies in it wherever the rows fall; with edges kept only between nodes a margin of
+    # half an edge clear of the walls, it needed up to two pitches more and was not found
+    from ImoldWorkbench.Solver.routing_lattice import lattice_pitch
+    pitch = lattice_pitch(maps[0], W, CLR)
+    half = 0.5 * (2 * RAD + pitch + 0.02)
+    upper, lower = box(-1.0, half, 1.0, 25.0), box(-1.0, -25.0, 1.0, -half)
+    for fm in maps:
+        r = route(fm, (-15.0, 3.0), (15.0, -3.0), width=W, clearance=CLR,
+                  obstacles=[upper, lower])
+        assert r.passes, r.reasons
+        for wall in (upper, lower):
+            assert LineString(r.path).distance(Polygon(wall)) >= RAD - 1e-6
+        assert r.length2d_mm < 31.5                     # through the corridor, not around
