@@ -199,6 +199,10 @@ def main(argv=None):
     ensure_freecad()
     print(f"python {sys.executable} numpy {np.__version__} load {os.getloadavg()[0]:.2f}",
           flush=True)
+    from ImoldWorkbench.app import gmsh_session
+    print("sizing: " + ", ".join(f"{k[9:].lower()} {getattr(gmsh_session, k):g}"
+                                 for k in sorted(dir(gmsh_session)) if k.startswith("ADAPTIVE_")),
+          flush=True)
     rows = []
     for name in a.names or ["demo"] + NAMES:
         rows.append(run(name, a.demo_h if name == "demo" else a.h, a.threads))

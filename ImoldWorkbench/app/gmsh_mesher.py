@@ -19,8 +19,11 @@ import numpy as np
 from ImoldWorkbench.app import gmsh_process
 from ImoldWorkbench.app.atomic_write import WriteError
 from ImoldWorkbench.app.gmsh_session import (ADAPTIVE_BAND, ADAPTIVE_CREASE_DEG,  # noqa: F401
-                                             ADAPTIVE_GRADATION, ADAPTIVE_MAX_FACTOR,
-                                             ADAPTIVE_PER_2PI, GmshSessionError, run_gmsh)
+                                             ADAPTIVE_CURVED_GRADATION, ADAPTIVE_GRADATION,
+                                             ADAPTIVE_MAX_FACTOR, ADAPTIVE_PER_2PI,
+                                             ADAPTIVE_SKIRT_BAND, ADAPTIVE_SKIRT_GRADATION,
+                                             ADAPTIVE_SKIRT_MAX_FACTOR, GmshSessionError,
+                                             run_gmsh)
 from ImoldWorkbench.app.interrupts import import_uninterrupted
 from ImoldWorkbench.app.mesh_resolution import (FEATURE_RATIO, MAX_FEATURE_WARNINGS,  # noqa: F401
                                                MIN_ANGLE_BAR_DEG, QUALITY_BAR_FRACTION,
@@ -137,7 +140,8 @@ def mesh_shell(shell_shape, mesh_size, draw_direction=(0, 0, 1), max_triangles=M
     (measured here about 30% less CPU per triangle, 1st-percentile minimum angle 38 instead of
     46 degrees, and about 12% more triangles at the same mesh size).
     ``adaptive``: False, uniform size; True, ``mesh_size`` is the finest size (curvature, near
-    feature curves) graded to ADAPTIVE_MAX_FACTOR * mesh_size on flat regions (see ADAPTIVE_*).
+    feature curves) graded to ADAPTIVE_MAX_FACTOR * mesh_size on the part and
+    ADAPTIVE_SKIRT_MAX_FACTOR * mesh_size on the flat skirt (gmsh_session.ADAPTIVE_*).
     ``threads``: gmsh General.NumThreads (None: gmsh's default, one).
     ``isolate``: mesh in a child process (app.gmsh_process), so that a gmsh crash raises
     GmshCrashed (a TessellationError) instead of ending this process; None: where a Python

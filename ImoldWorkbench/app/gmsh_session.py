@@ -34,21 +34,87 @@ _GMSH_OPTIONS = (("General.Terminal", 0), ("Mesh.MeshSizeFromCurvature", 0),
 
 # Adaptive sizing (mesh_shell(adaptive=True)): the size is h within ADAPTIVE_BAND * h of a
 # feature curve (a curve of a curved face, or a crease between planar faces turning more than
-# ADAPTIVE_CREASE_DEG), grows by ADAPTIVE_GRADATION mm per mm of distance beyond, and is at most
+# ADAPTIVE_CREASE_DEG), grows by ADAPTIVE_GRADATION mm per mm of distance beyond on planar faces
+# (flat tops included) and by ADAPTIVE_CURVED_GRADATION on curved ones, and is at most
 # ADAPTIVE_MAX_FACTOR * h; on a curved face it is also at most its radius of curvature times
-# 2 pi / ADAPTIVE_PER_2PI (gmsh's curvature sizing). Measured in bench/RESULTS_molds.md.
+# 2 pi / ADAPTIVE_PER_2PI (gmsh's curvature sizing, which keeps small fillets at h however narrow
+# the band or fast the growth). On the skirt (the planar faces in the plane of the sheet's free
+# outer edge) the band is ADAPTIVE_SKIRT_BAND * h and the size grows by
+# ADAPTIVE_SKIRT_GRADATION up to ADAPTIVE_SKIRT_MAX_FACTOR * h: far from the mold its strain is
+# nearly uniform. A faster gradation on planar faces or the skirt (0.3-0.75), or no band, moved
+# a demo trace by more than 0.005 (bench/RESULTS_molds.md, "The tuning trade-off").
 ADAPTIVE_MAX_FACTOR = 4.0
 ADAPTIVE_GRADATION = 0.25
-ADAPTIVE_BAND = 1.0
+ADAPTIVE_CURVED_GRADATION = 0.5
+ADAPTIVE_BAND = 0.5
 ADAPTIVE_PER_2PI = 48
 ADAPTIVE_CREASE_DEG = 5.0
+ADAPTIVE_SKIRT_BAND = 1.0
+ADAPTIVE_SKIRT_GRADATION = 0.25
+ADAPTIVE_SKIRT_MAX_FACTOR = 6.0
+
+
+def adaptive_max_size(h):
+    """Coarsest size (mm) of the adaptive mesh of finest size ``h`` (mm): the skirt's."""
+    return max(ADAPTIVE_MAX_FACTOR, ADAPTIVE_SKIRT_MAX_FACTOR) * h
+
+
+def _skirt_surfaces(gmsh, plane):
+    """Tags of the planar surfaces lying in the plane of the shell's free outer edge (the clamp
+    frame): the flat skirt. ``plane``: surface tag -> unit normal (3,). Empty if no free edge
+    lies on a planar surface, or such surfaces are not all in one plane."""
+    # a curved face's seam also has one adjacent surface: only planar owners count
+    free = [c for _, c in gmsh.model.getEntities(1)
+            if len(gmsh.model.getAdjacencies(1, c)[0]) == 1]
+    owners = {int(gmsh.model.getAdjacencies(1, c)[0][0]) for c in free} & set(plane)
+    if not owners:
+        return []
+    ref = min(owners)
+    n = plane[ref]
+    x0 = np.asarray(gmsh.model.getValue(2, ref, [0.0, 0.0]), dtype=float)
+    box = gmsh.model.getBoundingBox(-1, -1)
+    tol = 1e-6 * max(1.0, float(np.linalg.norm(np.subtract(box[3:], box[:3]))))
+    skirt = []
+    for s, m in plane.items():
+        if abs(abs(float(n @ m)) - 1.0) > 1e-9:
+            continue
+        x = np.asarray(gmsh.model.getValue(2, s, [0.0, 0.0]), dtype=float)
+        if abs(float(n @ (x - x0))) <= tol:
+            skirt.append(s)
+    return sorted(skirt) if owners <= set(skirt) else []
+
+
+def _threshold(field, dist, h, hmax, band, gradation):
+    t = field.add("Threshold")
+    field.setNumber(t, "InField", dist)
+    field.setNumber(t, "SizeMin", h)
+    field.setNumber(t, "SizeMax", hmax)
+    field.setNumber(t, "DistMin", band * h)
+    field.setNumber(t, "DistMax", band * h + (hmax - h) / gradation)
+    return t
+
+
+def _restrict(gmsh, inner, surfaces):
+    """Field ``inner`` on ``surfaces`` and their boundary curves and points only."""
+    field = gmsh.model.mesh.field
+    curves = sorted({abs(int(c)) for s in surfaces
+                     for _, c in gmsh.model.getBoundary([(2, s)], oriented=False)})
+    points = sorted({abs(int(p)) for c in curves
+                     for _, p in gmsh.model.getBoundary([(1, c)], oriented=False)})
+    r = field.add("Restrict")
+    field.setNumber(r, "InField", inner)
+    field.setNumbers(r, "SurfacesList", surfaces)
+    field.setNumbers(r, "CurvesList", curves)
+    field.setNumbers(r, "PointsList", points)
+    return r
 
 
 def adaptive_field(gmsh, h):
     """Background size field of the adaptive mesh (see ADAPTIVE_*) in the current model.
 
-    Returns (number of feature curves, coarsest size). Distances are to points sampled every
-    h/2 along the feature curves (curves of similar sample count share one Distance field).
+    Returns (number of feature curves, coarsest size, number of skirt surfaces). Distances are
+    to points sampled every h/2 along the feature curves (curves of similar sample count share
+    one Distance field).
     """
     hmax = ADAPTIVE_MAX_FACTOR * h
     plane = {}
@@ -70,7 +136,7 @@ def adaptive_field(gmsh, h):
         groups.setdefault(min(n, 4096), []).append(c)
     features = sum(len(g) for g in groups.values())
     if not features:
-        return 0, hmax
+        return 0, hmax, 0
     field = gmsh.model.mesh.field
     dist = []
     for n, curves in sorted(groups.items()):
@@ -82,14 +148,23 @@ def adaptive_field(gmsh, h):
         f = field.add("Min")
         field.setNumbers(f, "FieldsList", dist)
         dist = [f]
-    t = field.add("Threshold")
-    field.setNumber(t, "InField", dist[0])
-    field.setNumber(t, "SizeMin", h)
-    field.setNumber(t, "SizeMax", hmax)
-    field.setNumber(t, "DistMin", ADAPTIVE_BAND * h)
-    field.setNumber(t, "DistMax", ADAPTIVE_BAND * h + (hmax - h) / ADAPTIVE_GRADATION)
-    field.setAsBackgroundMesh(t)
-    return features, hmax
+    skirt = set(_skirt_surfaces(gmsh, plane))
+    rest = [s for _, s in gmsh.model.getEntities(2) if s not in skirt]
+    # (surfaces, band, gradation, cap): curved mold faces also get gmsh's curvature sizing
+    regions = [(sorted(skirt), ADAPTIVE_SKIRT_BAND, ADAPTIVE_SKIRT_GRADATION,
+                ADAPTIVE_SKIRT_MAX_FACTOR * h),
+               ([s for s in rest if s in plane], ADAPTIVE_BAND, ADAPTIVE_GRADATION, hmax),
+               ([s for s in rest if s not in plane], ADAPTIVE_BAND, ADAPTIVE_CURVED_GRADATION,
+                hmax)]
+    regions = [r for r in regions if r[0]]
+    sizes = [_threshold(field, dist[0], h, cap, band, grad) for _, band, grad, cap in regions]
+    if len(regions) > 1:
+        f = field.add("Min")
+        field.setNumbers(f, "FieldsList", [_restrict(gmsh, t, r[0])
+                                            for t, r in zip(sizes, regions)])
+        sizes = [f]
+    field.setAsBackgroundMesh(sizes[0])
+    return features, max(r[3] for r in regions), len(skirt)
 
 
 # The shell is cut into about this many batches of surfaces. Fixed, not the number of
@@ -201,7 +276,7 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
         except TypeError:               # gmsh 4.8 (Debian 12) has no such argument
             gmsh.initialize(readConfigFiles=False)
     try:
-        hmax = ADAPTIVE_MAX_FACTOR * h if adaptive else h
+        hmax = adaptive_max_size(h) if adaptive else h
         options = _GMSH_OPTIONS + (("Mesh.Algorithm", algorithm), ("Mesh.MeshSizeMin", h),
                                    ("Mesh.MeshSizeMax", hmax))
         if adaptive:
@@ -224,9 +299,11 @@ def run_gmsh(gmsh, path, h, main, algorithm, adaptive=False, threads=None, info=
         gmsh.model.occ.synchronize()
         if adaptive:
             t = time.perf_counter()
-            features, _ = adaptive_field(gmsh, h)
+            features, hmax, skirt = adaptive_field(gmsh, h)
+            # without a skirt the mold's cap is the coarsest size (and gmsh's size there)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", hmax)
             if info is not None:
-                info.update(feature_curves=features, max_mesh_size=hmax,
+                info.update(feature_curves=features, max_mesh_size=hmax, skirt_surfaces=skirt,
                             size_field_seconds=time.perf_counter() - t)
         if batched:
             surfaces = _mesh_batches(gmsh, claim, info)

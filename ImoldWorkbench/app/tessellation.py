@@ -139,7 +139,8 @@ def tessellate_mold(shape, mesh_size=2.0, boundary="clamped", margin=20.0, sheet
     TessellationError naming the face and its location unless ``allow_undercuts`` (then they are
     listed in .undercuts). clamped: skirt to a frame from ``sheet`` (W, H) mm or ``margin`` mm.
     ``adaptive`` (default): ``mesh_size`` is the finest size, on curvature and near feature
-    curves, graded to a coarser size on flat regions (gmsh_mesher.ADAPTIVE_*); False: uniform.
+    curves, graded to a coarser size on flat regions and the skirt (gmsh_session.ADAPTIVE_*);
+    False: uniform.
     ``threads``: gmsh threads (None: one). quality["stages"]: wall seconds of each stage (base,
     undercuts, frame, shell, mesh, weld_orient, validation). Raises TessellationError unless the
     mesh is one welded component with one boundary loop.

@@ -25,6 +25,7 @@ if importlib.util.find_spec("gmsh") is None:  # not imported here: its import re
     pytest.skip("gmsh is not installed", allow_module_level=True)
 
 from ImoldWorkbench.app import gmsh_mesher as G  # noqa: E402
+from ImoldWorkbench.app import gmsh_session as S  # noqa: E402
 from ImoldWorkbench.app import tessellation as T  # noqa: E402
 from ImoldWorkbench.app.tessellation import TessellationError  # noqa: E402
 
@@ -61,8 +62,8 @@ def test_adaptive_is_the_default_and_three_times_smaller(pair):
         assert q["non_manifold_edges"] == 0 and q["warnings"] == []
         assert q["area_mm2"] == pytest.approx(q["shell_area_mm2"], rel=5e-3)
         assert fs.mesh_size == H
-    assert ada.quality["feature_curves"] > 0
-    assert ada.quality["max_mesh_size"] == pytest.approx(G.ADAPTIVE_MAX_FACTOR * H)
+    assert ada.quality["feature_curves"] > 0 and ada.quality["skirt_surfaces"] == 1
+    assert ada.quality["max_mesh_size"] == pytest.approx(S.ADAPTIVE_SKIRT_MAX_FACTOR * H)
 
 
 def test_sizes_fine_at_features_coarse_on_the_skirt(pair):
@@ -74,7 +75,11 @@ def test_sizes_fine_at_features_coarse_on_the_skirt(pair):
     far = (np.abs(mid[:, 0]) > 100) | (np.abs(mid[:, 1]) > 100)
     assert np.median(L[on_mold]) < 1.3 * H
     assert np.median(L[far]) > 2.5 * H
-    assert L.max() < 1.5 * G.ADAPTIVE_MAX_FACTOR * H
+    # the skirt alone may exceed the mold's cap (ADAPTIVE_MAX_FACTOR * h)
+    assert L[on_mold].max() < 1.5 * S.ADAPTIVE_MAX_FACTOR * H
+    assert L.max() < 1.5 * S.ADAPTIVE_SKIRT_MAX_FACTOR * H
+    corner = (np.abs(mid[:, 0]) > 110) & (np.abs(mid[:, 1]) > 110)   # >= 90 mm from the mold
+    assert np.median(L[corner]) > 1.1 * S.ADAPTIVE_MAX_FACTOR * H
     Lu, _ = _edges(uni.vertices, uni.faces)
     assert 0.8 * H < np.median(Lu) < 1.2 * H
     # the base seam (where the sheet leaves the table) is as fine as in the uniform mesh
@@ -152,3 +157,58 @@ def test_a_sharp_box_is_refined_at_its_creases():
     mid = 0.5 * (fs.vertices[e[:, 0]] + fs.vertices[e[:, 1]])
     wall = (np.abs(np.abs(mid[:, 0]) - 20) < 1e-6) & (mid[:, 2] > 1e-6)
     assert wall.any() and np.median(L[wall]) < 1.3 * 2.0
+
+
+_SKIRT_PROBE = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import gmsh, numpy as np
+from ImoldWorkbench.app.gmsh_session import _skirt_surfaces
+gmsh.initialize(readConfigFiles=False)
+gmsh.option.setNumber("General.Terminal", 0)
+out = {}
+def planes():
+    return {s: np.asarray(gmsh.model.getNormal(s, [0.0, 0.0]), float)
+            for _, s in gmsh.model.getEntities(2) if gmsh.model.getType(2, s) == "Plane"}
+def case(name, build):
+    gmsh.model.add(name)
+    build(gmsh.model.occ)
+    gmsh.model.occ.synchronize()
+    out[name] = [_skirt_surfaces(gmsh, planes()), [s for _, s in gmsh.model.getEntities(2)]]
+    gmsh.model.remove()
+# a square sheet cut by a disc's outline: two coplanar faces, the ring owns the free edge
+case("sheet", lambda o: o.fragment([(2, o.addRectangle(-50, -50, 0, 100, 100))],
+                                   [(2, o.addDisk(0, 0, 0, 20, 20))]))
+# a sphere alone: its only one-sided curve is the seam of a curved face
+case("sphere", lambda o: o.addSphere(0, 0, 0, 10))
+# two free planar faces in different planes
+case("two_planes", lambda o: (o.addRectangle(0, 0, 0, 10, 10), o.addRectangle(0, 0, 5, 10, 10)))
+gmsh.finalize()
+print(json.dumps(out))
+"""
+
+
+def test_skirt_is_the_plane_of_the_free_outer_edge():
+    import json
+    import subprocess
+    r = subprocess.run([sys.executable, "-c", _SKIRT_PROBE, _REPO], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    got = json.loads(r.stdout.strip().splitlines()[-1])
+    skirt, surfaces = got["sheet"]
+    assert len(surfaces) == 2 and skirt == sorted(surfaces)   # the ring and the disc, z = 0
+    assert got["sphere"][0] == [] and got["two_planes"][0] == []
+    assert len(got["two_planes"][1]) == 2
+
+
+def test_the_dome_keeps_the_mold_cap_and_the_skirt_coarsens():
+    # A sphere cap on a frame: the skirt is found; the dome's own edges stay at most 4 h.
+    shell = T.build_formed_shell(Part.makeSphere(30, FreeCAD.Vector(0, 0, 0),
+                                                 FreeCAD.Vector(0, 0, 1), 0, 90, 360),
+                                 (0, 0, 1), 1, frame=(-90, 90, -90, 90))
+    V, F, s = T.mesh_shell(shell, 2.0, adaptive=True)
+    assert s["skirt_surfaces"] == 1 and s["max_mesh_size"] == pytest.approx(12.0)
+    L, e = _edges(V, F)
+    mid = 0.5 * (V[e[:, 0]] + V[e[:, 1]])
+    assert L[mid[:, 2] > 1e-6].max() < 1.5 * S.ADAPTIVE_MAX_FACTOR * 2.0
+    assert L.max() > 1.5 * S.ADAPTIVE_MAX_FACTOR * 2.0 * 0.8
