@@ -60,13 +60,21 @@ def _toward(b, a, dist):
 
 def _drop_collinear(ctrl, budget, step):
     """Remove interior control points lying on their neighbours' chord (within 1e-6 mm); a
-    merged segment's strain budget (k-1,) is the largest of its parts'."""
-    ac, ab = ctrl[2:] - ctrl[:-2], ctrl[1:-1] - ctrl[:-2]
-    t = np.einsum("ij,ij->i", ab, ac)
-    on = (np.abs(_cross(ac, ab)) < 1e-6 * np.linalg.norm(ac, axis=1)) & (t >= 0) & \
-        (t <= np.einsum("ij,ij->i", ac, ac))
-    kept = np.flatnonzero(np.r_[True, ~on, True])
-    return ctrl[kept], np.maximum.reduceat(budget, kept[:-1]), step[kept]
+    merged segment's strain budget (k-1,) is the largest of its parts'. Never two neighbours
+    in one pass: each test holds only while both neighbours stay (two points that coincide
+    are each on the chord of the other and its far neighbour, and dropping both put the
+    path straight through a pad on the IME panel)."""
+    while len(ctrl) > 2:
+        ac, ab = ctrl[2:] - ctrl[:-2], ctrl[1:-1] - ctrl[:-2]
+        t = np.einsum("ij,ij->i", ab, ac)
+        on = (np.abs(_cross(ac, ab)) < 1e-6 * np.linalg.norm(ac, axis=1)) & (t >= 0) & \
+            (t <= np.einsum("ij,ij->i", ac, ac))
+        on[1:] &= ~on[:-1]
+        if not on.any():
+            break
+        kept = np.flatnonzero(np.r_[True, ~on, True])
+        ctrl, budget, step = ctrl[kept], np.maximum.reduceat(budget, kept[:-1]), step[kept]
+    return ctrl, budget, step
 
 
 def tighten(fm, g, ctrl, budget, keep, limit, penalty):
