@@ -9,6 +9,7 @@ numberings differ; which geometry lies where is known from the coordinates drawn
 
 import json
 import os
+import re
 
 import pytest
 
@@ -247,6 +248,8 @@ FreeCAD.Console.PrintMessage("RESULT " + repr({"before": before, "status": ta.St
     assert res["row"] == ["ERROR", "PASS"]
     # report-view errors go to stderr, messages to stdout: the only error is the trace's line
     assert "Traceback" not in text and "Recompute failed" not in text
-    errors = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    # (freecadcmd 1.0 also draws its recompute progress there: "Recompute......", "(25 %)")
+    progress = re.compile(r"^\s*(Recompute\.*|\(\d+ %\))\s*$")
+    errors = [ln for ln in r.stderr.splitlines() if ln.strip() and not progress.match(ln)]
     assert len(errors) == 1 and errors[0].startswith("iMold: trace 'Gone' is in error: 1 of its"), \
         r.stderr
