@@ -125,7 +125,11 @@ def test_stage_seconds(pair):
         assert list(st) == STAGES
         assert all(v >= 0 for v in st.values())
         assert sum(st.values()) <= fs.quality["tessellate_seconds"] + 1e-6
-        assert st["mesh"] > 0 and st["mesh"] <= fs.quality["mesh_seconds"]
+        # "mesh" is mesh_shell's whole call less its weld/orient part: at least gmsh's run,
+        # and with weld_orient at least the call's own clock (its quality figures come after)
+        q = fs.quality
+        assert st["mesh"] >= q["gmsh_seconds"] - 1e-6 > 0
+        assert st["mesh"] + st["weld_orient"] >= q["mesh_seconds"] - 1e-6
 
 
 def test_threads_option_and_errors():
