@@ -101,7 +101,12 @@ def test_ordinary_molds_do_not_warn(T, case):
     else:
         surf = T.tessellate_mold(fc_molds.hemisphere(50.0), mesh_size=MESH, margin=20.0)
     assert surf.quality["warnings"] == []
-    assert surf.quality["unreliable_triangles"] == 0 and not surf.unreliable.any()
+    # gmsh 4.13 (FreeCAD 1.0) leaves one 18.3 deg triangle at the demo dome's pole, 4.8 none:
+    # a rare sliver is marked, not warned about (the bar is 99 % >= 20 deg)
+    mn = _min_angles(surf.vertices, surf.faces)
+    assert surf.quality["unreliable_triangles"] == int(surf.unreliable.sum()) <= \
+        max(1, len(surf.faces) // 1000)
+    assert np.array_equal(surf.unreliable, mn < 20) and mn.min() > 15
 
 
 def test_forming_setup_status_and_results(fc_doc):
