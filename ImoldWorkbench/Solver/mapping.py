@@ -237,7 +237,7 @@ def solve_forming_map(vertices, faces, alpha=0.2143, boundary="clamped", fixed=N
         raise ValueError(f"tol must be a positive number, got {tol}")
     if int(max_iterations) < 1:
         raise ValueError(f"max_iterations must be >= 1, got {max_iterations}")
-    mesh = TriMesh(vertices, faces)
+    mesh = _validated_mesh(vertices, faces, system_cache)
     try:
         uv, energy, iterations, converged, history, idx, init_kind, backend, G, areas, stats = \
             _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, init,
@@ -282,6 +282,19 @@ def _digest(*arrays):
     return h.hexdigest()
 
 
+def _validated_mesh(vertices, faces, cache):
+    """TriMesh of vertices (n,3), faces (m,3), once per mesh in ``cache`` (0.06 s at 100k)."""
+    if cache is None:
+        return TriMesh(vertices, faces)
+    v, f = np.asarray(vertices), np.asarray(faces)
+    key = _digest(v, f)
+    if cache.get("trimesh", (None,))[0] == key:
+        return cache["trimesh"][1]
+    mesh = TriMesh(v.copy(), f.copy())       # its own arrays: the caller's may change
+    cache["trimesh"] = (key, mesh)
+    return mesh
+
+
 def _operators(V, F, cache):
     """(G, areas, GtW_all, K) of the mesh, from ``cache`` (a dict or None) when it holds them
     for these V, F."""
@@ -294,7 +307,8 @@ def _operators(V, F, cache):
     K = (GtW_all @ G).tocsr()
     ops = (G, areas, GtW_all, K)
     if cache is not None:
-        cache.clear()
+        for k in [k for k in cache if k != "trimesh"]:     # the system of another mesh
+            del cache[k]
         cache.update(mesh=key, operators=ops)
     return ops
 
