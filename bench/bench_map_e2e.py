@@ -47,7 +47,7 @@ SYSTEM_PYTHON = "/usr/bin/python3"
 FREECAD_LIB = "/usr/lib/freecad-python3/lib"
 RUNNER = os.path.join(ROOT, "ImoldWorkbench", "imold_freecadcmd.py")
 # finest mesh size (mm) giving about 100k adaptive triangles on each mold
-SIZES = {"car_panel": 0.9, "band": 0.38, "boss_box": 0.5, "lip_dome": 0.45}
+SIZES = {"car_panel": 0.85, "band": 0.34, "boss_box": 0.47, "lip_dome": 0.405}
 UNDERCUT = ("lip_dome",)
 STAGES = ("import", "base", "undercuts", "frame", "shell", "mesh", "weld_orient", "validation",
           "solve", "document", "write")
