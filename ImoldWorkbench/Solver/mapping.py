@@ -295,13 +295,13 @@ def _validated_mesh(vertices, faces, cache):
     return mesh
 
 
-def _operators(V, F, cache):
-    """(G, areas, GtW_all, K) of the mesh, from ``cache`` (a dict or None) when it holds them
-    for these V, F."""
-    key = _digest(V, F) if cache is not None else None
+def _operators(mesh, cache):
+    """(G, areas, GtW_all, K) of ``mesh`` (from _validated_mesh), from ``cache`` (a dict or
+    None) when it holds them for this mesh (keyed by the digest _validated_mesh took)."""
+    key = cache["trimesh"][0] if cache is not None else None
     if key is not None and cache.get("mesh") == key:
         return cache["operators"]
-    G, areas = gradient_operator(V, F)
+    G, areas = gradient_operator(mesh.vertices, mesh.faces)
     w = np.repeat(areas, 2)
     GtW_all = (G.T @ sp.diags(w)).tocsr()
     K = (GtW_all @ G).tocsr()
@@ -318,7 +318,7 @@ def _solve(mesh, alpha, boundary, fixed, draw_direction, tol, max_iterations, in
     """The body of solve_forming_map on a validated mesh (raises _SingularSystem)."""
     V, F = mesh.vertices, mesh.faces
     n, m = len(V), len(F)
-    G, areas, GtW_all, K = _operators(V, F, cache)
+    G, areas, GtW_all, K = _operators(mesh, cache)
     total_area = float(areas.sum())
 
     init_kind = "given"

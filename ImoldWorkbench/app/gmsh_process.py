@@ -32,6 +32,7 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__
 _RUNNING = set()                 # live children (subprocess.Popen), for kill_running()
 _RUNNING_LOCK = threading.Lock()
 _SPARE = []                      # idle children (GUI, prestart): imports done, waiting for a task
+_CHILD_MODULES = ("gmsh", "numpy")   # the child imports them from where this process finds them
 
 
 class GmshCrashed(TessellationError):
@@ -179,11 +180,10 @@ def prestart(count=None):
     """Start ``count`` (worker_count()) children now, imports done, for a mesh to come (the
     command line's ``map`` calls it first, so their start overlaps the STEP import). Children
     not used are stopped at exit."""
-    exe = python_executable()
-    if exe is None or not available():
+    if not available():
         return 0
     count = worker_count() if count is None else int(count)
-    _add_spares(exe, _search_paths(("gmsh", "numpy")), count)
+    _add_spares(python_executable(), _search_paths(_CHILD_MODULES), count)
     return count
 
 
@@ -227,7 +227,7 @@ def run_tasks(module, function, kwargs_list, what="gmsh", paths=()):
     exe = python_executable()
     if exe is None:
         raise TessellationError("%s: no Python interpreter to run the meshing process" % what)
-    found = _search_paths(("gmsh", "numpy"))
+    found = _search_paths(_CHILD_MODULES)
     sys.stdout.flush()
     sys.stderr.flush()
     procs, outputs = [], [None] * len(kwargs_list)
