@@ -15,6 +15,7 @@ ends the process (exit code 3) if the body does not finish in time.
 
 import json
 import os
+import subprocess
 import time
 import traceback
 
@@ -58,6 +59,14 @@ def _close_modal_dialogs():
             button.click()
         else:
             w.done(0)
+
+
+def grab_screen(path):
+    """The whole X screen into the PNG at ``path`` (ImageMagick's import: a widget grab shows
+    the GL view blank under Xvfb, the root window shows it). Returns path, or None when nothing
+    was written."""
+    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
+    return path if os.path.exists(path) else None
 
 
 def _write(path, data):

@@ -10,7 +10,6 @@ the pytest side asserts. Output folder: $IMOLD_GUI_OUT.
 """
 
 import os
-import subprocess
 import sys
 import time
 import traceback
@@ -42,7 +41,7 @@ def report_text():
 
 def window_png(name):
     path = os.path.join(OUT, name + ".png")
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
+    fcgui_inside.grab_screen(path)
     return path
 
 

@@ -7,7 +7,6 @@ assertions. Output folder: $IMOLD_GUI_OUT; materials file: $IMOLD_MATERIALS_FILE
 
 import json
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -222,7 +221,7 @@ def body(r):
             tree.setColumnWidth(0, 190)
     fcgui_inside.pump(0.5)
     props_png = os.path.join(OUT, "calibration_mold_properties.png")
-    subprocess.run(["import", "-window", "root", props_png], timeout=60, check=False)
+    fcgui_inside.grab_screen(props_png)
     mold.ViewObject.SelectionStyle = style
     if "Report view" in docks:
         docks["Report view"].setVisible(True)
@@ -465,8 +464,7 @@ def body(r):
     view.saveImage(view_png, 1200, 900, "White")
     r["view_png"] = view_png
     window_png = os.path.join(OUT, "gui_calibration_window.png")
-    subprocess.run(["import", "-window", "root", window_png], timeout=60, check=False)
-    r["window_png"] = window_png if os.path.exists(window_png) else None
+    r["window_png"] = fcgui_inside.grab_screen(window_png)
 
     # 4c. a built-in's name asks first: No (the box closed) saves nothing; Yes saves it (in
     #     a separate materials file here) and says that it replaces the built-in

@@ -10,7 +10,6 @@ $IMOLD_GUI_OUT.
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -266,7 +265,7 @@ def body(r):
     r["panel_png"] = os.path.join(OUT, "gui_components_panel.png")
     p.form.grab().save(r["panel_png"])
     r["window_png"] = os.path.join(OUT, "gui_components_window.png")
-    subprocess.run(["import", "-window", "root", r["window_png"]], timeout=60, check=False)
+    fcgui_inside.grab_screen(r["window_png"])
 
     # --- OK creates the component (one undo step), Undo removes it
     undo_before_ok = len(doc.UndoNames)

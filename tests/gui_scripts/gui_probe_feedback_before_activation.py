@@ -9,7 +9,6 @@ the preload scheduled once. Records what it sees in a JSON file; the pytest side
 """
 
 import os
-import subprocess
 import sys
 import time
 
@@ -25,9 +24,7 @@ OUT = os.environ["IMOLD_GUI_OUT"]
 
 
 def screenshot(name):
-    path = os.path.join(OUT, name)
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
-    return path if os.path.exists(path) else None
+    return fcgui_inside.grab_screen(os.path.join(OUT, name))
 
 
 def body(r):

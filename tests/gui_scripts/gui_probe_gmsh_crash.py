@@ -7,7 +7,6 @@ STEP path in $IMOLD_CRASH_STEP. Records what it sees in a JSON file; output: $IM
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -21,9 +20,7 @@ OUT = os.environ["IMOLD_GUI_OUT"]
 
 
 def screenshot(name):
-    path = os.path.join(OUT, name)
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
-    return path if os.path.exists(path) else None
+    return fcgui_inside.grab_screen(os.path.join(OUT, name))
 
 
 def body(r):

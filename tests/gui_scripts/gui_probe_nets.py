@@ -8,7 +8,6 @@ test asserts. Screenshots in $IMOLD_GUI_OUT.
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -122,8 +121,7 @@ def body(r):
     gdoc.ActiveView.fitAll()
     pump(0.5)
     r["window_png"] = os.path.join(OUT, "gui_nets_window.png")
-    # the GL view is blank in a widget grab under Xvfb: the X root window shows it
-    subprocess.run(["import", "-window", "root", r["window_png"]], timeout=60, check=False)
+    fcgui_inside.grab_screen(r["window_png"])
 
     # --- Undo the routing: the traces are gone, the nets open again; Redo brings them back
     doc.undo()

@@ -11,7 +11,6 @@ what it sees in JSON; the test asserts. Screenshots in $IMOLD_GUI_OUT.
 
 import os
 import shutil
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -214,8 +213,7 @@ def body(r):
         c.ViewObject.Visibility = True
     pump(0.3)
     r["window_png"] = os.path.join(OUT, "gui_print_window.png")
-    # the GL view is blank in a widget grab under Xvfb: the X root window shows it
-    subprocess.run(["import", "-window", "root", r["window_png"]], timeout=60, check=False)
+    fcgui_inside.grab_screen(r["window_png"])
 
     # --- Export into a fresh folder
     folder = os.path.join(OUT, "export")

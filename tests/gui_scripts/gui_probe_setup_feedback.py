@@ -9,7 +9,6 @@ Records what it sees in a JSON file; the pytest side asserts. Output folder: $IM
 """
 
 import os
-import subprocess
 import sys
 import time
 
@@ -114,9 +113,7 @@ class ClickCounter(QtCore.QObject):
 
 
 def screenshot(name):
-    path = os.path.join(OUT, name)
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
-    return path if os.path.exists(path) else None
+    return fcgui_inside.grab_screen(os.path.join(OUT, name))
 
 
 def body(r):

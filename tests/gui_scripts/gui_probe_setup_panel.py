@@ -7,7 +7,6 @@ precision of Alpha/Tolerance in the property editor. Records what it sees; pytes
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -22,9 +21,7 @@ OUT = os.environ["IMOLD_GUI_OUT"]
 
 
 def shot(name):
-    path = os.path.join(OUT, name + ".png")
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
-    return path if os.path.exists(path) else None
+    return fcgui_inside.grab_screen(os.path.join(OUT, name + ".png"))
 
 
 def keys(w, text):

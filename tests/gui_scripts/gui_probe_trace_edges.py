@@ -9,7 +9,6 @@ what it sees in JSON; the test asserts. Output: $IMOLD_GUI_OUT.
 
 import math
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -116,7 +115,7 @@ def set_report_visible(visible):
 
 def window_png(name):
     path = os.path.join(OUT, name + ".png")
-    subprocess.run(["import", "-window", "root", path], timeout=60, check=False)
+    fcgui_inside.grab_screen(path)
     return path
 
 

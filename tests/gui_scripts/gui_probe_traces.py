@@ -8,7 +8,6 @@ Records what it sees in JSON; tests/gui/test_gui_traces.py asserts. Output: $IMO
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -136,7 +135,7 @@ def body(r):
     r["view_png"] = os.path.join(OUT, "gui_traces_view.png")
     v.saveImage(r["view_png"], 1200, 900, "White")
     r["window_png"] = os.path.join(OUT, "gui_traces_window.png")
-    subprocess.run(["import", "-window", "root", r["window_png"]], timeout=60, check=False)
+    fcgui_inside.grab_screen(r["window_png"])
 
     # An ordinary sketch is refused with a message; nothing is added
     plain = doc.addObject("Sketcher::SketchObject", "PlainSketch")

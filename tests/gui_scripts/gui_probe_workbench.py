@@ -5,7 +5,6 @@ side makes the assertions. Output folder: $IMOLD_GUI_OUT.
 """
 
 import os
-import subprocess
 import sys
 
 sys.path.insert(0, os.path.join(os.environ["IMOLD_REPO"], "tools"))
@@ -132,8 +131,7 @@ def body(r):
         FreeCADGui.ActiveDocument.ActiveView.saveImage(view_png, 1200, 900, "White")
         r["view_png"] = view_png
         window_png = os.path.join(OUT, "gui_workbench_window.png")
-        subprocess.run(["import", "-window", "root", window_png], timeout=60, check=False)
-        r["window_png"] = window_png if os.path.exists(window_png) else None
+        r["window_png"] = fcgui_inside.grab_screen(window_png)
 
         # 4. the task panel: change Alpha, OK -> recomputed with the new alpha (one transaction)
         from ImoldWorkbench.taskpanels.task_forming_setup import FormingSetupTaskPanel
