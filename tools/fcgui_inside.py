@@ -50,6 +50,21 @@ def status_bar():
     return FreeCADGui.getMainWindow().statusBar().currentMessage()
 
 
+def tree_children(label):
+    """Labels of the tree items under the first item labelled ``label`` (None: no such item),
+    that item expanded."""
+    import FreeCADGui
+    for tree in FreeCADGui.getMainWindow().findChildren(QtGui.QTreeWidget):
+        it = QtGui.QTreeWidgetItemIterator(tree)
+        while it.value() is not None:
+            item = it.value()
+            if item.text(0) == label:
+                item.setExpanded(True)
+                return [item.child(k).text(0) for k in range(item.childCount())]
+            it += 1
+    return None
+
+
 def _close_modal_dialogs():
     w = QtGui.QApplication.activeModalWidget()
     if isinstance(w, QtGui.QMessageBox):

@@ -45,17 +45,7 @@ def window_png(name):
     return path
 
 
-def tree_children(label):
-    """Labels of the tree items under the first item labelled ``label`` (None: no such item)."""
-    for tree in FreeCADGui.getMainWindow().findChildren(QtGui.QTreeWidget):
-        it = QtGui.QTreeWidgetItemIterator(tree)
-        while it.value() is not None:
-            item = it.value()
-            if item.text(0) == label:
-                item.setExpanded(True)
-                return [item.child(k).text(0) for k in range(item.childCount())]
-            it += 1
-    return None
+tree_children = fcgui_inside.tree_children
 
 
 def property_text(label):
@@ -112,6 +102,15 @@ def type_into(panel, name, text):
         edit.setText(text)
         edit.textEdited.emit(text)
     pump(0.1)
+
+
+def open_setup_panel(setup):
+    """Select ``setup``, open its task panel as the user does; the panel widget (or None)."""
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(setup)
+    FreeCADGui.runCommand("Imold_EditFormingSetup")
+    pump(0.5)
+    return find_panel()
 
 
 def press(button_role):
@@ -172,11 +171,7 @@ def body(r):
         log0 = len(report_text())
         before = setup_state(setup)
         undo0 = list(doc.UndoNames)
-        FreeCADGui.Selection.clearSelection()
-        FreeCADGui.Selection.addSelection(setup)
-        FreeCADGui.runCommand("Imold_EditFormingSetup")
-        pump(0.5)
-        panel = find_panel()
+        panel = open_setup_panel(setup)
         out = {"panel": panel is not None}
         if panel is None:
             return out
@@ -208,11 +203,7 @@ def body(r):
     def panel_cancel():
         before = setup_state(setup)
         undo0 = list(doc.UndoNames)
-        FreeCADGui.Selection.clearSelection()
-        FreeCADGui.Selection.addSelection(setup)
-        FreeCADGui.runCommand("Imold_EditFormingSetup")
-        pump(0.5)
-        panel = find_panel()
+        panel = open_setup_panel(setup)
         type_into(panel, "MeshSize", "5")
         type_into(panel, "Margin", "35")
         out = {"pressed": press(QtGui.QDialogButtonBox.Cancel)}
@@ -250,11 +241,7 @@ def body(r):
         before = setup_state(setup)
         undo0 = list(doc.UndoNames)
         log0 = len(report_text())
-        FreeCADGui.Selection.clearSelection()
-        FreeCADGui.Selection.addSelection(setup)
-        FreeCADGui.runCommand("Imold_EditFormingSetup")
-        pump(0.5)
-        panel = find_panel()
+        panel = open_setup_panel(setup)
         type_into(panel, "MeshSize", "1.2")
         seen = {}
 

@@ -45,17 +45,7 @@ def face_colors(mesh):
     return np.array([c[:3] for c in mesh.FaceColors], dtype=float)
 
 
-def tree_children(label):
-    """Labels of the tree items under the item labelled ``label`` (first match)."""
-    for tree in FreeCADGui.getMainWindow().findChildren(QtGui.QTreeWidget):
-        it = QtGui.QTreeWidgetItemIterator(tree)
-        while it.value() is not None:
-            item = it.value()
-            if item.text(0) == label:
-                item.setExpanded(True)
-                return [item.child(k).text(0) for k in range(item.childCount())]
-            it += 1
-    return None
+tree_children = fcgui_inside.tree_children
 
 
 def report_text():
